@@ -1,0 +1,1 @@
+"""Stage 1: tool-path allocation by a jitted NSGA-II over the two-part chromosome."""

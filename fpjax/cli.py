@@ -1,0 +1,158 @@
+"""The `fpjax` command. Bad input prints one line naming the file, key and value, and exits 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fpjax import __version__
+from fpjax.errors import InputError
+
+DEFAULT_SPEED = 0.1  # m/s (paper, Table 1)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _angles(text: str) -> list[float]:
+    try:
+        values = [float(a) for a in text.split(",") if a.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees like 0,90,45,-45, got {text!r}") from None
+    if not values or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees like 0,90,45,-45, got {text!r}")
+    return values
+
+
+def describe_part(part, speed: float, transition_time: float | None) -> str:
+    """The summary `fpjax info` prints: layers, lengths, single-AIR time and prerequisites."""
+    inst = part.instance
+    t_t = part.default_transition_time if transition_time is None else transition_time
+    origin = f"built-in, the paper's {part.paper.paper_case}" if part.paper else "instance file"
+    lines = [f"{inst.name}: {inst.n_paths} tool-paths in {inst.n_layers} layers ({origin})"]
+    for z, (offset, size) in enumerate(zip(inst.layer_offsets, inst.layer_sizes)):
+        rows = slice(offset, offset + size)
+        wp = inst.n_waypoints[rows]
+        count = f"{wp.min()}" if wp.min() == wp.max() else f"{wp.min()}-{wp.max()}"
+        lines.append(f"  layer {z + 1}: {size} tool-paths, {count} waypoints, {inst.lengths[rows].sum():.3f} m")
+    seg = np.linalg.norm(np.diff(inst.waypoints, axis=1), axis=-1)[inst.waypoint_mask[:, 1:]]
+    lines.append(
+        f"total length {inst.lengths.sum():.3f} m; waypoint spacing median {np.median(seg):.4f} m; "
+        f"tow width {inst.tow_width:g} m"
+    )
+    single = inst.single_air_time(speed, t_t)
+    paper = f" (paper: {part.paper.paper_single_air_time:g} s)" if part.paper and speed == DEFAULT_SPEED else ""
+    lines.append(f"single-AIR time {single:.1f} s at {speed:g} m/s with transition {t_t:g} s{paper}")
+    counts = inst.prerequisites.sum(axis=1)
+    source = "given in the file" if inst.prerequisites_given else "from geometry"
+    per_layer = ", ".join(
+        f"layer {z + 1} mean {counts[o : o + s].mean():.1f} max {counts[o : o + s].max()}"
+        for z, (o, s) in enumerate(zip(inst.layer_offsets, inst.layer_sizes))
+        if z > 0
+    )
+    lines.append(
+        f"prerequisites per tool-path ({source}): mean {counts.mean():.2f}, max {counts.max()}"
+        + (f" ({per_layer})" if per_layer else "")
+    )
+    return "\n".join(lines)
+
+
+def cmd_info(args) -> int:
+    from fpjax.parts import open_part
+
+    print(describe_part(open_part(args.part), args.speed, args.transition))
+    return 0
+
+
+def cmd_export(args) -> int:
+    from fpjax.files import write_bytes_atomic
+    from fpjax.instance_file import save_instance
+    from fpjax.parts import open_part
+
+    part = open_part(args.part)
+    save_instance(part.instance, args.output)
+    print(f"wrote {args.output} ({part.instance.n_paths} tool-paths)")
+    if args.mesh:
+        suffix = Path(args.mesh).suffix.lstrip(".").lower() or "stl"
+        write_bytes_atomic(args.mesh, part.mesh.export(file_type=suffix))
+        print(f"wrote {args.mesh} ({len(part.mesh.faces)} triangles)")
+    return 0
+
+
+def cmd_toolpaths(args) -> int:
+    from fpjax.instance_file import save_instance
+    from fpjax.parts import Part
+    from fpjax.toolpaths import load_mesh, toolpaths_from_mesh
+
+    mesh = load_mesh(args.mesh)
+    name = args.name or Path(args.mesh).stem
+    instance = toolpaths_from_mesh(
+        mesh, args.angles, tow_width=args.tow_width, spacing=args.spacing, name=name, source=args.mesh
+    )
+    save_instance(instance, args.output)
+    print(describe_part(Part(instance, mesh, None), DEFAULT_SPEED, None))
+    print(f"wrote {args.output}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="fpjax", description="Multi-robot collaborative fiber placement planner.")
+    parser.add_argument("--version", action="version", version=f"fpjax {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    info = sub.add_parser("info", help="summarise a part: layers, lengths, single-AIR time, prerequisites")
+    info.add_argument("part", metavar="INSTANCE|dome|curved")
+    info.add_argument("--speed", type=_positive_float, default=DEFAULT_SPEED, help="end-effector speed, m/s (0.1)")
+    info.add_argument(
+        "--transition",
+        type=_positive_float,
+        default=None,
+        help="transition time t^t, s (the paper's for a built-in part, else 19.72)",
+    )
+    info.set_defaults(run=cmd_info)
+
+    export = sub.add_parser("export", help="write a built-in part as an instance file (and its mesh)")
+    export.add_argument("part", choices=["dome", "curved"])
+    export.add_argument("-o", "--output", required=True, help="instance file to write (JSON)")
+    export.add_argument("--mesh", help="also write the part's mesh (STL, OBJ, PLY by extension)")
+    export.set_defaults(run=cmd_export)
+
+    tp = sub.add_parser("toolpaths", help="tool-paths from a mesh: one layer per ply angle")
+    tp.add_argument("mesh", metavar="PART.stl")
+    tp.add_argument(
+        "--angles",
+        type=_angles,
+        default=[0.0, 90.0, 45.0, -45.0],
+        help="ply angles in degrees about +z from +x, one layer each, laid in this order (0,90,45,-45); write --angles=-45,45 when the first is negative",
+    )
+    tp.add_argument(
+        "--tow-width", type=_positive_float, default=0.0762, help="tow band width and plane spacing, m (0.0762)"
+    )
+    tp.add_argument("--spacing", type=_positive_float, default=0.08, help="largest waypoint spacing, m (0.08)")
+    tp.add_argument("--name", help="the part's name (default: the file's stem)")
+    tp.add_argument("-o", "--output", required=True, help="instance file to write (JSON)")
+    tp.set_defaults(run=cmd_toolpaths)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except InputError as err:
+        print(f"fpjax: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

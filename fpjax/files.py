@@ -1,0 +1,97 @@
+"""Reading JSON with errors that name the file; writing files atomically, JSON compactly."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from fpjax.errors import InputError
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """Parse a JSON file; a missing file or invalid JSON is an InputError naming the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(str(path), None, "no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(str(path), None, f"cannot read: {err}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InputError(str(path), None, f"invalid JSON at line {err.lineno} column {err.colno}: {err.msg}") from None
+
+
+def check_keys(obj: Any, file: str, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> dict:
+    """`obj` must be an object holding every required key and nothing unknown; returns it."""
+    if not isinstance(obj, dict):
+        raise InputError(file, where or "top level", "expected an object", obj)
+    required = tuple(required)
+    known = set(required) | set(optional)
+    for key in obj:
+        if key not in known:
+            sub = f"{where}.{key}" if where else key
+            raise InputError(file, sub, f"unknown key (known: {', '.join(sorted(known))})")
+    for key in required:
+        if key not in obj:
+            raise InputError(file, where or "top level", f"missing key '{key}'")
+    return obj
+
+
+def _is_flat(value: Any) -> bool:
+    return isinstance(value, list) and all(not isinstance(v, (list, dict)) for v in value)
+
+
+def _dump(value: Any, indent: int, level: int) -> str:
+    """JSON with nested containers indented but flat lists (a waypoint, an id list) on one line."""
+    pad = " " * (indent * (level + 1))
+    end = " " * (indent * level)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{pad}{json.dumps(str(k))}: {_dump(v, indent, level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if isinstance(value, list):
+        if _is_flat(value):
+            return "[" + ", ".join(_dump(v, indent, level + 1) for v in value) + "]"
+        if all(_is_flat(v) for v in value):  # a list of points: one point per line
+            return "[" + (",\n" + pad).join(_dump(v, indent, level + 1) for v in value) + "]"
+        items = [pad + _dump(v, indent, level + 1) for v in value]
+        return "[\n" + ",\n".join(items) + "\n" + end + "]"
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"cannot write a non-finite number: {value}")
+    return json.dumps(value)
+
+
+def dumps(value: Any, indent: int = 1) -> str:
+    """Compact, diff-friendly JSON text; floats round-trip exactly (Python's shortest repr)."""
+    return _dump(value, indent, 0) + "\n"
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write to a temporary file beside `path`, then rename: a crash leaves the old or the new file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a result file is meant to be shared
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json_atomic(path: str | os.PathLike, value: Any) -> None:
+    """Serialise first (a value that cannot be written leaves no file behind), then write atomically."""
+    write_bytes_atomic(path, dumps(value).encode("utf-8"))

@@ -1,0 +1,77 @@
+"""Polyline geometry shared by the Instance, the built-in parts and the mesh slicer (plain numpy).
+
+Everything here works on ragged data one tool-path at a time, or on padded arrays where a padded
+waypoint repeats the path's last one (so a padded segment has zero length and changes no minimum).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Relative slack when turning a length into a segment count, so that 0.32 / 0.08 counts 4, not 5.
+_COUNT_TOL = 1e-6
+
+
+def polyline_length(points: np.ndarray) -> float:
+    """Sum of the segment lengths of a polyline [K, 3]."""
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def segments_for_spacing(length: float, spacing: float) -> int:
+    """Fewest equal segments no longer than `spacing` (at least one)."""
+    return max(1, int(np.ceil(length / spacing - _COUNT_TOL)))
+
+
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Equally spaced points along a polyline [K, 3], both ends kept, spacing at most `spacing`.
+
+    The spacing is the curve's arc length divided by the fewest segments that keep it at most
+    `spacing`: the whole curve is laid, and the discretisation is never coarser than asked.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    n_seg = segments_for_spacing(arc[-1], spacing)
+    targets = np.linspace(0.0, arc[-1], n_seg + 1)
+    return np.stack([np.interp(targets, arc, points[:, c]) for c in range(3)], axis=1)
+
+
+def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Minimum distance between 3-D segments p0-p1 and q0-q1, broadcast over leading axes [..., 3].
+
+    Closest points by clamped parameters (Ericson, Real-Time Collision Detection, 5.1.9), with the
+    degenerate cases (a segment that is a point, parallel segments) handled without division by zero.
+    """
+    d1 = p1 - p0
+    d2 = q1 - q0
+    r = p0 - q0
+    a = np.sum(d1 * d1, axis=-1)
+    e = np.sum(d2 * d2, axis=-1)
+    f = np.sum(d2 * r, axis=-1)
+    c = np.sum(d1 * r, axis=-1)
+    b = np.sum(d1 * d2, axis=-1)
+    eps = 1e-18
+    a_ok = a > eps
+    e_ok = e > eps
+    safe_a = np.where(a_ok, a, 1.0)
+    safe_e = np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    # Parallel (or degenerate) segments: any s works; take s = 0 and let the clamping below fix t.
+    s_general = np.where(denom > eps * np.maximum(a * e, eps), (b * f - c * e) / np.where(denom > 0, denom, 1.0), 0.0)
+    s = np.where(a_ok, np.clip(s_general, 0.0, 1.0), 0.0)
+    s = np.where(a_ok & ~e_ok, np.clip(-c / safe_a, 0.0, 1.0), s)
+    t = np.where(e_ok, (b * s + f) / safe_e, 0.0)
+    # t outside [0, 1]: clamp it and recompute s for that end of q.
+    s = np.where(e_ok & a_ok & (t < 0.0), np.clip(-c / safe_a, 0.0, 1.0), s)
+    s = np.where(e_ok & a_ok & (t > 1.0), np.clip((b - c) / safe_a, 0.0, 1.0), s)
+    t = np.clip(t, 0.0, 1.0)
+    t = np.where(e_ok & ~a_ok, np.clip(f / safe_e, 0.0, 1.0), t)
+    closest_p = p0 + s[..., None] * d1
+    closest_q = q0 + t[..., None] * d2
+    return np.linalg.norm(closest_p - closest_q, axis=-1)
+
+
+def polyline_distance(p: np.ndarray, q: np.ndarray) -> float:
+    """Minimum distance between two polylines [K, 3] and [L, 3] (segment to segment)."""
+    d = segment_distance(p[:-1, None], p[1:, None], q[None, :-1], q[None, 1:])
+    return float(d.min())

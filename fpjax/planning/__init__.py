@@ -1,0 +1,1 @@
+"""Stage 2: coordinated multi-AIR path planning (augmented-Lagrangian IK, base placement)."""

@@ -14,6 +14,13 @@ from fpjax.errors import InputError
 DEFAULT_SPEED = 0.1  # m/s (paper, Table 1)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments: one line (`fpjax COMMAND: error: ...`) and exit status 2, no usage dump."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -106,9 +113,9 @@ def cmd_toolpaths(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fpjax", description="Multi-robot collaborative fiber placement planner.")
+    parser = _Parser(prog="fpjax", description="Multi-robot collaborative fiber placement planner.")
     parser.add_argument("--version", action="version", version=f"fpjax {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     info = sub.add_parser("info", help="summarise a part: layers, lengths, single-AIR time, prerequisites")
     info.add_argument("part", metavar="INSTANCE|dome|curved")
@@ -142,11 +149,18 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--name", help="the part's name (default: the file's stem)")
     tp.add_argument("-o", "--output", required=True, help="instance file to write (JSON)")
     tp.set_defaults(run=cmd_toolpaths)
+
+    from fpjax.allocation_cli import add_allocate_parser  # the stage's own options live with it
+
+    add_allocate_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # bad arguments (status 2) or --help / --version (status 0)
+        return int(stop.code or 0)
     try:
         return args.run(args)
     except InputError as err:

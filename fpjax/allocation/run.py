@@ -1,0 +1,216 @@
+"""Running Stage 1: NSGA-II over the two-part chromosome for an Instance and its AIRs."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.allocation import nsga2
+from fpjax.allocation.bounds import makespan_lower_bound
+from fpjax.allocation.chromosome import Chromosome, mutate, random_chromosome, sweep_chromosome, tcx
+from fpjax.allocation.indicators import nondominated
+from fpjax.allocation.objectives import SIGN, evaluate, objective_values
+from fpjax.allocation.problem import AllocationProblem, build_problem
+from fpjax.allocation.schedule import schedule
+from fpjax.allocation.select import choose
+from fpjax.compile_timer import CompileTimer
+from fpjax.config import AIRSpec, Stage1Config
+from fpjax.instance import Instance
+
+
+def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operators:
+    sizes, n = problem.layer_sizes, problem.n_airs
+
+    def init(key, i):
+        # A quarter each: random with balanced counts, random counts, swept strips, swept sectors.
+        rand = random_chromosome(key, sizes, n, i % 4 == 0)
+        swept = sweep_chromosome(key, problem.centroids, sizes, n, i % 4 == 3)
+        return jax.tree.map(lambda a, b: jnp.where(i % 4 >= 2, b, a), rand, swept)
+
+    return nsga2.Operators(
+        init=init,
+        evaluate=lambda c: evaluate(problem, c, config.objectives),
+        crossover=lambda key, a, b: tcx(key, a, b, sizes),
+        mutate=lambda key, c: mutate(key, c, sizes, config.swap_rate, config.count_rate),
+    )
+
+
+@partial(jax.jit, static_argnames=("config",))
+def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config) -> nsga2.NSGA2State:
+    ops = _operators(problem, config)
+    return jax.vmap(lambda k: nsga2.init_state(k, ops, config.population))(keys)
+
+
+@partial(jax.jit, static_argnames=("config",))
+def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config):
+    ops = _operators(problem, config)
+    run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.record_capacity)  # noqa: E731
+    return jax.vmap(run)(state)
+
+
+@partial(jax.jit, static_argnames=("names",))
+def _exact(problem: AllocationProblem, chrom: Chromosome, names: tuple[str, ...]):
+    return jax.vmap(lambda c: (objective_values(problem, c, names), schedule(problem, c)))(chrom)
+
+
+@dataclass
+class Solution:
+    """One solution of the final front, every number re-evaluated in float64."""
+
+    perm: np.ndarray  # [N] part 1
+    counts: np.ndarray  # [n, Z] part 2
+    objectives: dict[str, float]
+    sequences: list[list[str]]  # per AIR, tool-path ids in execution order
+    schedule: list[dict]  # one row per tool-path: toolpath, air, start, finish, idle
+
+
+@dataclass
+class AllocationResult:
+    instance: Instance
+    airs: tuple[AIRSpec, ...]
+    config: Stage1Config
+    solutions: list[Solution]  # the final non-dominated set, by makespan
+    chosen: int
+    lower_bound: dict[str, float]
+    compile_seconds: float  # tracing and compiling (0 when the compiled functions were cached)
+    run_seconds: float  # the search itself, compilation excluded
+    evaluations: int
+    history: np.ndarray | None = None  # [G, capacity, m] front objectives per generation (minimised)
+    history_mask: np.ndarray | None = None  # [G, capacity] bool
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def best(self) -> dict[str, float]:
+        """The best value of each objective on the front (its own sense)."""
+        return {
+            name: (max if name == "min_distance" else min)(s.objectives[name] for s in self.solutions)
+            for name in self.config.objectives
+        }
+
+
+class _Progress:
+    """A one-line progress bar on stderr between chunks (nothing when disabled)."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.t0 = total, enabled, time.perf_counter()
+
+    def show(self, done: int) -> None:
+        if not self.enabled:
+            return
+        width = 30
+        filled = int(width * done / max(self.total, 1))
+        elapsed = time.perf_counter() - self.t0
+        sys.stderr.write(
+            f"\rgeneration {done:>6}/{self.total} [{'#' * filled}{'.' * (width - filled)}] {elapsed:6.1f} s"
+        )
+        if done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def run_nsga2(problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False):
+    """Independent runs, one per seed, vmapped in one jitted call per chunk. Returns the final states
+    (leading axis: runs), the recorded fronts ([runs, G, capacity, m] and mask, or None), and timings."""
+    keys = jnp.stack([jax.random.key(s) for s in seeds])
+    total = jnp.int32(config.generations)
+    records, masks = [], []
+    bar = _Progress(config.generations, progress)
+    done = 0
+    t0 = time.perf_counter()
+    static = config.compiled()
+    with CompileTimer() as compiling:
+        state = _init(problem, keys, static)
+        while done < config.generations:
+            state, (front, mask) = _chunk(state, problem, total, static)
+            n_new = min(config.chunk, config.generations - done)
+            if config.record_fronts:
+                records.append(np.asarray(front)[:, :n_new])
+                masks.append(np.asarray(mask)[:, :n_new])
+            done += n_new
+            if progress:
+                jax.block_until_ready(state)
+            bar.show(done)
+        state = jax.block_until_ready(state)
+    wall = time.perf_counter() - t0
+    history = (np.concatenate(records, axis=1), np.concatenate(masks, axis=1)) if records else (None, None)
+    timing = {
+        "compile_seconds": compiling.seconds,
+        "compiles": compiling.compiles,
+        "run_seconds": wall - compiling.seconds,
+    }
+    return state, history, timing
+
+
+def _unique_rows(perm: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    flat = np.concatenate([perm.reshape(len(perm), -1), counts.reshape(len(counts), -1)], axis=1)
+    _, idx = np.unique(flat, axis=0, return_index=True)
+    return np.sort(idx)
+
+
+def final_front(
+    instance: Instance, airs: tuple[AIRSpec, ...], config: Stage1Config, population: Chromosome
+) -> list[Solution]:
+    """The distinct non-dominated chromosomes of a final population, every number in float64."""
+    problem64 = build_problem(instance, airs, dtype=jnp.float64)
+    perm, counts = np.asarray(population.perm), np.asarray(population.counts)
+    keep = _unique_rows(perm, counts)
+    perm, counts = perm[keep], counts[keep]
+    values, sched = jax.device_get(
+        _exact(problem64, Chromosome(jnp.asarray(perm), jnp.asarray(counts)), config.objectives)
+    )
+    minimised = np.stack([SIGN[k] * np.asarray(values[k]) for k in config.objectives], axis=1)
+    on_front = np.flatnonzero(nondominated(minimised))
+    order = on_front[np.lexsort(minimised[on_front].T[::-1])]  # by the first objective, then the next
+    solutions = []
+    for p in order:
+        air = np.asarray(sched.air[p])
+        ids = [instance.ids[k] for k in perm[p]]
+        seqs = [[ids[q] for q in range(len(ids)) if air[q] == i] for i in range(len(airs))]
+        rows = [
+            {
+                "toolpath": ids[q],
+                "air": int(air[q]),
+                "start": float(sched.start[p][q]),
+                "finish": float(sched.finish[p][q]),
+                "idle": float(sched.idle[p][q]),
+            }
+            for q in range(len(ids))
+        ]
+        solutions.append(Solution(perm[p], counts[p], {k: float(values[k][p]) for k in config.objectives}, seqs, rows))
+    return solutions
+
+
+def allocate(
+    instance: Instance, airs: tuple[AIRSpec, ...], config: Stage1Config | None = None, progress: bool = False
+) -> AllocationResult:
+    """Stage 1: the Pareto front of allocations of `instance` to `airs`, and the chosen solution."""
+    config = config or Stage1Config()
+    if "reachability" in config.objectives and any(a.mobile for a in airs):
+        raise ValueError("the objective reachability needs fixed bases for every AIR")
+    dtype = jnp.float32 if config.precision == "float32" else jnp.float64
+    problem = build_problem(instance, airs, dtype=dtype)
+    state, (history, history_mask), timing = run_nsga2(problem, config, (config.seed,), progress=progress)
+    population = jax.tree.map(lambda x: x[0], state.population)
+    solutions = final_front(instance, airs, config, population)
+    values = {k: np.array([s.objectives[k] for s in solutions]) for k in config.objectives}
+    minimised = np.stack([SIGN[k] * values[k] for k in config.objectives], axis=1)
+    return AllocationResult(
+        instance=instance,
+        airs=airs,
+        config=config,
+        solutions=solutions,
+        chosen=choose(config.choose, config.objectives, values, minimised),
+        lower_bound=makespan_lower_bound(instance, airs),
+        compile_seconds=timing["compile_seconds"],
+        run_seconds=timing["run_seconds"],
+        evaluations=config.population * (config.generations + 1),
+        history=None if history is None else history[0],
+        history_mask=None if history_mask is None else history_mask[0],
+        extra={"compiles": timing["compiles"]},
+    )

@@ -1,0 +1,175 @@
+"""Stage 1 end to end: small runs on generated instances, files, determinism, compilation, the command."""
+
+import json
+
+import numpy as np
+import pytest
+
+import fpjax.allocation  # noqa: F401
+from fpjax.allocation.run import allocate
+from fpjax.allocation_file import allocation_to_json, load_allocation
+from fpjax.cli import main
+from fpjax.compile_timer import CompileTimer
+from fpjax.config import AIRSpec, Stage1Config, identical_airs
+from fpjax.files import dumps
+from fpjax.instance_file import save_instance
+from tests import reference_allocation as ref
+from tests.instances import flat_panel
+
+SMALL = Stage1Config(population=16, generations=6, chunk=3)
+
+
+@pytest.fixture(scope="module")
+def panel():
+    return flat_panel()
+
+
+def recompute(instance, airs, sequences, fixed):
+    """Every objective from the instance, the AIRs and the sequences alone (FORMATS.md's promise)."""
+    index = {pid: k for k, pid in enumerate(instance.ids)}
+    seqs = [[index[p] for p in seq] for seq in sequences]
+    waypoints = [instance.toolpath(k).waypoints.tolist() for k in range(instance.n_paths)]
+    prereqs = [set(np.flatnonzero(instance.prerequisites[k]).tolist()) for k in range(instance.n_paths)]
+    seg = np.linalg.norm(np.diff(instance.waypoints, axis=1), axis=-1)[instance.waypoint_mask[:, 1:]]
+    dt = instance.time_step or float(np.median(seg) / max(a.speed for a in airs))
+    return ref.objectives(
+        seqs,
+        waypoints,
+        prereqs,
+        [a.speed for a in airs],
+        [a.transition_time for a in airs],
+        [a.idle_weight for a in airs],
+        dt,
+        bases=[a.position for a in airs] if fixed else None,
+    )
+
+
+@pytest.mark.parametrize("n_airs", [2, 3, 6])
+def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
+    airs = tuple(AIRSpec(f"a{i}", speed=0.1 + 0.01 * i, transition_time=10.0 + i) for i in range(n_airs))
+    result = allocate(panel, airs, SMALL)
+    path = tmp_path / "alloc.json"
+    path.write_text(dumps(allocation_to_json(result, "panel", "panel.json")))
+    data = load_allocation(path, panel)  # checks ids, every tool-path once, layer order per AIR
+    assert len(data["solutions"]) == len(result.solutions) >= 1
+    for sol in data["solutions"][:3]:
+        want = recompute(panel, airs, sol["sequences"], fixed=False)
+        for name in SMALL.objectives:
+            assert sol["objectives"][name] == pytest.approx(want[name], rel=1e-9, abs=1e-9)
+        for row in sol["schedule"]:
+            k = panel.index[row["toolpath"]]
+            assert (row["start"], row["finish"]) == pytest.approx((want["start"][k], want["finish"][k]), rel=1e-12)
+    # The bound is below every makespan on the front.
+    assert min(s.objectives["makespan"] for s in result.solutions) >= result.lower_bound["makespan"] - 1e-9
+
+
+def test_fixed_bases_and_reachability(panel):
+    airs = identical_airs(2, transition_time=7.0, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+    config = Stage1Config(
+        objectives=("makespan", "min_distance", "reachability"), population=16, generations=6, chunk=3
+    )
+    result = allocate(panel, airs, config)
+    sol = result.solutions[result.chosen]
+    want = recompute(panel, airs, sol.sequences, fixed=True)
+    assert sol.objectives["reachability"] == pytest.approx(want["reachability"], rel=1e-9)
+    with pytest.raises(ValueError, match="fixed bases"):
+        allocate(panel, identical_airs(2), config)
+
+
+def test_same_seed_same_file_and_no_recompilation(panel):
+    airs = identical_airs(2, transition_time=10.0)
+    first = dumps(allocation_to_json(allocate(panel, airs, SMALL), "panel"))
+    with CompileTimer() as compiling:
+        again = allocate(panel, airs, SMALL)
+    assert dumps(allocation_to_json(again, "panel")) == first
+    assert compiling.compiles == 0  # same shapes: every compiled function is reused
+    other_seed = allocate(panel, airs, Stage1Config(population=16, generations=9, chunk=3, seed=5))
+    assert other_seed.extra["compiles"] == 0  # seed and budget are not compiled in
+    assert dumps(allocation_to_json(other_seed, "panel")) != first
+
+
+def test_recorded_fronts(panel):
+    config = Stage1Config(population=16, generations=6, chunk=3, record_fronts=True, record_capacity=8)
+    result = allocate(panel, identical_airs(2, transition_time=10.0), config)
+    assert result.history.shape == (6, 8, 3) and result.history_mask.shape == (6, 8)
+    assert result.history_mask.any(axis=1).all()
+
+
+def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):
+    part = tmp_path / "panel.json"
+    save_instance(panel, part)
+    out = tmp_path / "out" / "alloc.json"
+    assert (
+        main(
+            [
+                "allocate",
+                str(part),
+                "--airs",
+                "2",
+                "--population",
+                "16",
+                "--generations",
+                "6",
+                "--transition",
+                "10",
+                "--quiet",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert (
+        "panel: 2 AIRs, objectives makespan, min_distance, consecutive_distance; population 16, 6 generations, seed 0"
+        in text
+    )
+    assert "chosen solution (#" in text and "best makespan (#" in text and "lower bound on makespan" in text
+    data = json.loads(out.read_text())
+    assert data["instance"] == "panel" and data["instance_file"] == "../panel.json"
+    assert data["airs"][0] == {
+        "name": "air1",
+        "speed": 0.1,
+        "transition_time": 10.0,
+        "idle_weight": 1.0,
+        "base": {"mobile": True},
+    }
+    assert data["run"]["seed"] == 0 and "seconds" not in data["run"]
+
+
+BAD = [
+    (
+        ["--objectives", "makespan,speed"],
+        "fpjax allocate: error: argument --objectives: expected distinct names from makespan,min_distance,consecutive_distance,reachability, got 'makespan,speed'",
+    ),
+    (["--population", "7"], "fpjax: --population: must be even and at least 4, got 7"),
+    (
+        ["--fixed-bases", "1,2"],
+        "fpjax allocate: error: argument --fixed-bases: expected x,y,z;x,y,z (one base top centre per AIR), got '1,2'",
+    ),
+    (
+        ["--objectives", "makespan,reachability"],
+        "fpjax: --objectives: reachability needs fixed bases (--fixed-bases or an airs file)",
+    ),
+    (["--airs", "3", "--fixed-bases", "0,0,0;1,1,0"], "fpjax: --fixed-bases: 2 bases for 3 AIRs"),
+    (["--choose", "best"], "fpjax: --choose: expected ideal or within:X, got 'best'"),
+    (["--speed", "-1"], "fpjax allocate: error: argument --speed: must be a positive number, got '-1'"),
+]
+
+
+@pytest.mark.parametrize("extra, message", BAD)
+def test_bad_arguments_one_line_exit_2(extra, message, tmp_path, capsys):
+    out = tmp_path / "alloc.json"
+    assert main(["allocate", "dome", "-o", str(out), *extra]) == 2
+    assert capsys.readouterr().err == message + "\n"
+    assert not out.exists()
+
+
+def test_bad_airs_file(tmp_path, capsys):
+    airs = tmp_path / "airs.json"
+    airs.write_text(json.dumps({"airs": [{"speed": 0.1, "base": {"mobile": False}}]}))
+    assert main(["allocate", "dome", "--airs-file", str(airs), "-o", str(tmp_path / "a.json")]) == 2
+    assert (
+        capsys.readouterr().err
+        == f"fpjax: {airs}: airs[0].base.position: a fixed base needs [x, y, z] (the centre of the base's top): null\n"
+    )

@@ -1,0 +1,84 @@
+"""Property tests: every chromosome, child and mutant is a feasible allocation."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fpjax.allocation  # noqa: F401
+from fpjax.allocation.chromosome import (
+    Chromosome,
+    count_mutation,
+    decode,
+    random_chromosome,
+    swap_mutation,
+    tcx,
+)
+
+
+def assert_valid(chrom, layer_sizes, n_airs):
+    perm = np.asarray(chrom.perm)
+    counts = np.asarray(chrom.counts)
+    assert perm.shape == (sum(layer_sizes),) and counts.shape == (n_airs, len(layer_sizes))
+    offset = 0
+    for z, size in enumerate(layer_sizes):
+        assert sorted(perm[offset : offset + size].tolist()) == list(range(offset, offset + size))
+        assert counts[:, z].sum() == size and (counts[:, z] >= 0).all()
+        offset += size
+    # Decoding: every tool-path to exactly one AIR, and each AIR's sequence goes layer by layer.
+    air = np.asarray(decode(chrom, layer_sizes))
+    assert air.shape == perm.shape and ((air >= 0) & (air < n_airs)).all()
+    layer = np.repeat(np.arange(len(layer_sizes)), layer_sizes)
+    for i in range(n_airs):
+        seq = [k for k in perm if air[k] == i]  # the AIR's order: positions ascending
+        assert np.all(np.diff(layer[seq]) >= 0)
+        assert len(seq) == counts[i].sum()
+
+
+shapes = st.tuples(
+    st.lists(st.integers(1, 7), min_size=1, max_size=4).map(tuple), st.integers(1, 5), st.integers(0, 2**31 - 1)
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(shapes)
+def test_operators_keep_feasibility(shape):
+    layer_sizes, n_airs, seed = shape
+    k1, k2, k3, k4, k5 = jax.random.split(jax.random.key(seed), 5)
+    p1 = random_chromosome(k1, layer_sizes, n_airs, jnp.bool_(True))
+    p2 = random_chromosome(k2, layer_sizes, n_airs, jnp.bool_(False))
+    for chrom in (p1, p2):
+        assert_valid(chrom, layer_sizes, n_airs)
+    c1, c2 = tcx(k3, p1, p2, layer_sizes)
+    assert_valid(c1, layer_sizes, n_airs)
+    assert_valid(c2, layer_sizes, n_airs)
+    assert_valid(swap_mutation(k4, c1, layer_sizes), layer_sizes, n_airs)
+    assert_valid(count_mutation(k5, c2, layer_sizes), layer_sizes, n_airs)
+
+
+def test_balanced_counts_are_even():
+    for seed in range(5):
+        counts = np.asarray(random_chromosome(jax.random.key(seed), (29, 25, 26), 3, jnp.bool_(True)).counts)
+        assert (counts.max(axis=0) - counts.min(axis=0) <= 1).all() and counts.sum(axis=0).tolist() == [29, 25, 26]
+
+
+def test_tcx_keeps_segments_of_parent_one():
+    # With one layer and one AIR, TCX keeps a contiguous segment of parent 1 in place and fills the rest
+    # in parent 2's order: the child is that segment followed by the others as parent 2 orders them.
+    p1 = Chromosome(jnp.arange(8, dtype=jnp.int32), jnp.array([[8]], jnp.int32))
+    p2 = Chromosome(jnp.arange(8, dtype=jnp.int32)[::-1], jnp.array([[8]], jnp.int32))
+    for seed in range(10):
+        child, _ = tcx(jax.random.key(seed), p1, p2, (8,))
+        genes = np.asarray(child.perm).tolist()
+        # A run of consecutive genes from parent 1 (ascending), then the rest in descending order.
+        n_seg = next((i for i in range(1, 9) if i == 8 or genes[i] != genes[i - 1] + 1), 8) if genes else 0
+        seg, rest = genes[:n_seg], genes[n_seg:]
+        assert rest == sorted(rest, reverse=True)
+        assert sorted(seg + rest) == list(range(8))
+
+
+def test_count_mutation_moves_one():
+    chrom = Chromosome(jnp.arange(6, dtype=jnp.int32), jnp.array([[3], [3]], jnp.int32))
+    moved = [np.asarray(count_mutation(jax.random.key(s), chrom, (6,)).counts)[:, 0].tolist() for s in range(20)]
+    assert set(map(tuple, moved)) == {(2, 4), (4, 2)}

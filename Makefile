@@ -8,6 +8,7 @@ BIN := $(VENV)/bin
 
 demo: $(VENV)/.installed-run
 	$(BIN)/fpjax info dome
+	$(BIN)/fpjax allocate dome --airs 2 -o runs/demo/dome.alloc.json
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .

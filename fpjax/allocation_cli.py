@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fpjax.cli_args import nonnegative_number, positive_number, whole_number
 from fpjax.config import DEFAULT_SPEED, OBJECTIVES, AIRSpec, Stage1Config, identical_airs
 from fpjax.errors import InputError
 
@@ -32,63 +33,33 @@ def _bases(text: str) -> list[tuple[float, float, float]]:
     return bases
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return value
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be at least 0, got {text!r}")
-    return value
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value
-
-
 def add_allocate_parser(sub) -> None:
-    from fpjax.cli import _positive_float
-
     p = sub.add_parser("allocate", help="Stage 1: split and order the tool-paths among the AIRs (NSGA-II)")
     p.add_argument("part", metavar="INSTANCE|dome|curved")
-    p.add_argument("--airs", type=_count, default=None, help="number of identical AIRs (2)")
+    p.add_argument("--airs", type=whole_number(1), default=None, help="number of identical AIRs (2)")
     p.add_argument(
         "--objectives",
         type=_objectives,
         default=None,
         help=f"comma-separated, from {','.join(OBJECTIVES)} (makespan,min_distance,consecutive_distance; with fixed bases also reachability)",
     )
-    p.add_argument("--speed", type=_positive_float, default=None, help=f"end-effector speed, m/s ({DEFAULT_SPEED})")
+    p.add_argument("--speed", type=positive_number, default=None, help=f"end-effector speed, m/s ({DEFAULT_SPEED})")
     p.add_argument(
         "--transition",
-        type=_number,
+        type=nonnegative_number,
         default=None,
         help="transition time t^t, s (the paper's for a built-in part, else 19.72)",
     )
-    p.add_argument("--idle-weight", type=_number, default=None, help="idle weight omega (1)")
+    p.add_argument("--idle-weight", type=nonnegative_number, default=None, help="idle weight omega (1)")
     p.add_argument("--airs-file", help="JSON with the `airs` list of FORMATS.md, for AIRs that differ")
     p.add_argument(
         "--fixed-bases", type=_bases, default=None, help="fixed bases, x,y,z;x,y,z: the centre of each base's top"
     )
-    p.add_argument("--population", type=_count, default=200, help="population size, even (200)")
-    p.add_argument("--generations", type=_nonneg_int, default=500, help="generations (500)")
-    p.add_argument("--seed", type=_nonneg_int, default=0, help="random seed (0): the same seed writes the same file")
+    p.add_argument("--population", type=whole_number(1), default=200, help="population size, even (200)")
+    p.add_argument("--generations", type=whole_number(0), default=500, help="generations (500)")
+    p.add_argument(
+        "--seed", type=whole_number(0), default=0, help="random seed (0): the same seed writes the same file"
+    )
     p.add_argument(
         "--choose",
         default="ideal",

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from fpjax import __version__
+from fpjax.cli_args import positive_number
 from fpjax.errors import InputError
 
 DEFAULT_SPEED = 0.1  # m/s (paper, Table 1)
@@ -19,16 +20,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
 
 
 def _angles(text: str) -> list[float]:
@@ -119,10 +110,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     info = sub.add_parser("info", help="summarise a part: layers, lengths, single-AIR time, prerequisites")
     info.add_argument("part", metavar="INSTANCE|dome|curved")
-    info.add_argument("--speed", type=_positive_float, default=DEFAULT_SPEED, help="end-effector speed, m/s (0.1)")
+    info.add_argument("--speed", type=positive_number, default=DEFAULT_SPEED, help="end-effector speed, m/s (0.1)")
     info.add_argument(
         "--transition",
-        type=_positive_float,
+        type=positive_number,
         default=None,
         help="transition time t^t, s (the paper's for a built-in part, else 19.72)",
     )
@@ -143,9 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="ply angles in degrees about +z from +x, one layer each, laid in this order (0,90,45,-45); write --angles=-45,45 when the first is negative",
     )
     tp.add_argument(
-        "--tow-width", type=_positive_float, default=0.0762, help="tow band width and plane spacing, m (0.0762)"
+        "--tow-width", type=positive_number, default=0.0762, help="tow band width and plane spacing, m (0.0762)"
     )
-    tp.add_argument("--spacing", type=_positive_float, default=0.08, help="largest waypoint spacing, m (0.08)")
+    tp.add_argument("--spacing", type=positive_number, default=0.08, help="largest waypoint spacing, m (0.08)")
     tp.add_argument("--name", help="the part's name (default: the file's stem)")
     tp.add_argument("-o", "--output", required=True, help="instance file to write (JSON)")
     tp.set_defaults(run=cmd_toolpaths)

@@ -38,3 +38,24 @@ def flat_panel():
         earlier += [tp.id for tp in layer]
         out.append(row)
     return build_instance("panel", out)
+
+
+def reference_objectives(instance, airs, seqs, fixed):
+    """tests/reference_allocation's objectives for tool-path indices `seqs` (one list per AIR), with
+    dt as MODEL.md defines it (the instance's time_step, else the median chord over the fastest speed)."""
+    from tests import reference_allocation as ref
+
+    waypoints = [instance.toolpath(k).waypoints.tolist() for k in range(instance.n_paths)]
+    prereqs = [set(np.flatnonzero(instance.prerequisites[k]).tolist()) for k in range(instance.n_paths)]
+    chords = [float(np.linalg.norm(np.subtract(b, a))) for w in waypoints for a, b in zip(w, w[1:])]
+    dt = instance.time_step or float(np.median(chords)) / max(a.speed for a in airs)
+    return ref.objectives(
+        seqs,
+        waypoints,
+        prereqs,
+        [a.speed for a in airs],
+        [a.transition_time for a in airs],
+        [a.idle_weight for a in airs],
+        dt,
+        bases=[a.position for a in airs] if fixed else None,
+    )

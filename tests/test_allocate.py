@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pytest
 
 import fpjax.allocation  # noqa: F401
@@ -13,8 +12,7 @@ from fpjax.compile_timer import CompileTimer
 from fpjax.config import AIRSpec, Stage1Config, identical_airs
 from fpjax.files import dumps
 from fpjax.instance_file import save_instance
-from tests import reference_allocation as ref
-from tests.instances import flat_panel
+from tests.instances import flat_panel, reference_objectives
 
 SMALL = Stage1Config(population=16, generations=6, chunk=3)
 
@@ -26,22 +24,7 @@ def panel():
 
 def recompute(instance, airs, sequences, fixed):
     """Every objective from the instance, the AIRs and the sequences alone (FORMATS.md's promise)."""
-    index = {pid: k for k, pid in enumerate(instance.ids)}
-    seqs = [[index[p] for p in seq] for seq in sequences]
-    waypoints = [instance.toolpath(k).waypoints.tolist() for k in range(instance.n_paths)]
-    prereqs = [set(np.flatnonzero(instance.prerequisites[k]).tolist()) for k in range(instance.n_paths)]
-    seg = np.linalg.norm(np.diff(instance.waypoints, axis=1), axis=-1)[instance.waypoint_mask[:, 1:]]
-    dt = instance.time_step or float(np.median(seg) / max(a.speed for a in airs))
-    return ref.objectives(
-        seqs,
-        waypoints,
-        prereqs,
-        [a.speed for a in airs],
-        [a.transition_time for a in airs],
-        [a.idle_weight for a in airs],
-        dt,
-        bases=[a.position for a in airs] if fixed else None,
-    )
+    return reference_objectives(instance, airs, [[instance.index[p] for p in seq] for seq in sequences], fixed)
 
 
 @pytest.mark.parametrize("n_airs", [2, 3, 6])

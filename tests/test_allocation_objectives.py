@@ -14,7 +14,7 @@ from fpjax.allocation.problem import build_problem
 from fpjax.allocation.schedule import schedule
 from fpjax.config import AIRSpec, identical_airs
 from tests import reference_allocation as ref
-from tests.instances import flat_panel, hand_airs, hand_instance
+from tests.instances import flat_panel, hand_airs, hand_instance, reference_objectives
 
 ALL = ("makespan", "min_distance", "consecutive_distance")
 ALL_FIXED = ALL + ("reachability",)
@@ -84,20 +84,8 @@ def test_random_chromosomes_match_reference(instances, name, n_airs):
     evaluate = jax.jit(jax.vmap(lambda c: objective_values(problem, c, names)))
     pop = jax.vmap(lambda k, b: random_chromosome(k, inst.layer_sizes, n_airs, b))(keys, jnp.arange(6) % 2 == 0)
     got = jax.device_get(evaluate(pop))
-    waypoints = [inst.toolpath(k).waypoints.tolist() for k in range(inst.n_paths)]
-    prereqs = [set(np.flatnonzero(inst.prerequisites[k]).tolist()) for k in range(inst.n_paths)]
-    dt = inst.time_step or float(problem.dt)
     for p in range(6):
         seqs = ref.decode(np.asarray(pop.perm[p]).tolist(), np.asarray(pop.counts[p]).tolist(), inst.layer_sizes)
-        want = ref.objectives(
-            seqs,
-            waypoints,
-            prereqs,
-            [a.speed for a in airs],
-            [a.transition_time for a in airs],
-            [a.idle_weight for a in airs],
-            dt,
-            bases=[a.position for a in airs] if fixed else None,
-        )
+        want = reference_objectives(inst, airs, seqs, fixed)
         for k in names:
             assert got[k][p] == pytest.approx(want[k], rel=1e-9, abs=1e-9), (k, p)

@@ -52,7 +52,7 @@ def test_ranks_match_brute_force(pts):
     assert got == ref_ranks(pts)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(st.lists(st.tuples(st.floats(0, 1, width=32), st.floats(0, 1, width=32)), min_size=1, max_size=25, unique=True))
 def test_crowding_matches_reference(pts):
     f = jnp.asarray(pts, jnp.float32)

@@ -1,7 +1,7 @@
 """A generic, fully jitted NSGA-II (Deb, Pratap, Agarwal, Meyarivan, IEEE TEC 6(2), 2002).
 
-Fast non-dominated sorting on a dominance matrix, crowding distance, binary tournament on rank then
-crowding, elitist survival of the best half of parents + offspring. The state is a pytree; generations
+Fast non-dominated sorting on a dominance matrix, crowding distance, binary tournament (dominance, then
+crowding, as pymoo), elitist survival of the best half of parents + offspring. The state is a pytree; generations
 run in lax.scan chunks (the caller shows progress between chunks), and the whole thing vmaps over
 independent runs. Objectives are minimised.
 
@@ -80,13 +80,18 @@ def crowding_distance(objectives: jax.Array, rank: jax.Array) -> jax.Array:
     return total
 
 
-def _better(rank_a, crowd_a, rank_b, crowd_b):
-    return (rank_a < rank_b) | ((rank_a == rank_b) & (crowd_a > crowd_b))
-
-
-def _select_best(rank, crowding, n):
-    """Indices of the n best by rank, then by crowding (larger first)."""
-    return jnp.lexsort((-crowding, rank))[:n]
+def _tournament(key, state):
+    """Binary tournament: the one that dominates the other, else the less crowded (random on ties)."""
+    p = state.rank.shape[0]
+    k_pick, k_tie = jax.random.split(key)
+    a, b = jax.random.randint(k_pick, (2, p), 0, p)
+    fa, fb = state.objectives[a], state.objectives[b]
+    a_dom = jnp.all(fa <= fb, axis=1) & jnp.any(fa < fb, axis=1)
+    b_dom = jnp.all(fb <= fa, axis=1) & jnp.any(fb < fa, axis=1)
+    ca, cb = state.crowding[a], state.crowding[b]
+    coin = jax.random.bernoulli(k_tie, 0.5, (p,))
+    pick_a = a_dom | (~b_dom & ((ca > cb) | ((ca == cb) & coin)))
+    return jnp.where(pick_a, a, b)
 
 
 def init_state(key: jax.Array, ops: Operators, population_size: int) -> NSGA2State:
@@ -101,8 +106,7 @@ def step(state: NSGA2State, ops: Operators, crossover_rate: float) -> NSGA2State
     """One generation: tournament, crossover, mutation, evaluation, elitist survival."""
     p = state.rank.shape[0]
     key, k_tour, k_cx, k_do, k_mut = jax.random.split(state.key, 5)
-    a, b = jax.random.randint(k_tour, (2, p), 0, p)
-    parents = jnp.where(_better(state.rank[a], state.crowding[a], state.rank[b], state.crowding[b]), a, b)
+    parents = _tournament(k_tour, state)
     mothers = jax.tree.map(lambda x: x[parents[0::2]], state.population)
     fathers = jax.tree.map(lambda x: x[parents[1::2]], state.population)
     kids1, kids2 = jax.vmap(ops.crossover)(jax.random.split(k_cx, p // 2), mothers, fathers)
@@ -122,7 +126,7 @@ def step(state: NSGA2State, ops: Operators, crossover_rate: float) -> NSGA2State
     pool_obj = jnp.concatenate([state.objectives, off_obj])
     pool_rank = nondominated_rank(pool_obj)
     pool_crowd = crowding_distance(pool_obj, pool_rank)
-    keep = _select_best(pool_rank, pool_crowd, p)
+    keep = jnp.lexsort((-pool_crowd, pool_rank))[:p]
     population = jax.tree.map(lambda x: x[keep], pool)
     objectives = pool_obj[keep]
     # Survivors keep their ranks (whole better fronts survive); crowding is recomputed among them.

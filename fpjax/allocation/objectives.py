@@ -121,12 +121,11 @@ def _chunk_positions(
     t = problem.transition[:, None]
     frac = jnp.where(t > 0, jnp.clip((tau[None] - f) / jnp.where(t > 0, t, 1.0), 0.0, 1.0), 1.0)
     pos = a + frac[..., None] * (b - a)
-    # Laying samples of this chunk replace the moving ones (NaN marks the others).
+    # Laying samples of this chunk overwrite the moving ones (the others go to a dropped extra sample).
     local = w.laid_at - chunk * size
     target = jnp.where((local >= 0) & (local < size), local, size)
     air = jnp.broadcast_to(sched.air[:, None], target.shape)
-    laid = jnp.full((n, size + 1, 3), jnp.nan, dtype).at[air, target].set(w.laid)[:, :size]
-    pos = jnp.where(jnp.isnan(laid), pos, laid)
+    pos = jnp.concatenate([pos, jnp.zeros((n, 1, 3), dtype)], axis=1).at[air, target].set(w.laid)[:, :size]
     active = (sched.n_tasks[:, None] > 0) & (tau[None] <= w.last_finish[:, None])
     return pos, active
 
@@ -150,15 +149,15 @@ def distance_terms(problem: AllocationProblem, chrom: Chromosome, sched: Schedul
         pos, active = _chunk_positions(problem, sched, w, chunk)
         for i in range(problem.n_airs):
             for j in range(i + 1, problem.n_airs):
-                d = jnp.linalg.norm(pos[i] - pos[j], axis=-1)
-                best = jnp.minimum(best, jnp.min(jnp.where(active[i] & active[j], d, jnp.inf)))
+                d2 = jnp.sum((pos[i] - pos[j]) ** 2, axis=-1)  # squared: one square root at the end
+                best = jnp.minimum(best, jnp.min(jnp.where(active[i] & active[j], d2, jnp.inf)))
         if problem.fixed_bases:
             reach = reach + jnp.sum(jnp.where(active, jnp.linalg.norm(pos - problem.base[:, None, :], axis=-1), 0.0))
         return chunk + 1, best, reach
 
     init = (jnp.int32(0), jnp.asarray(jnp.inf, dtype), jnp.asarray(0.0, dtype))
     _, best, reach = jax.lax.while_loop(lambda c: c[0] < n_chunks, body, init)
-    return jnp.where(jnp.isfinite(best), best, problem.bbox_diagonal), reach
+    return jnp.where(jnp.isfinite(best), jnp.sqrt(best), problem.bbox_diagonal), reach
 
 
 def end_effector_positions(

@@ -1,0 +1,34 @@
+"""The issue's bar on the paper's parts: with 2 AIRs, 5 seeds out of 5 reach work / n within 0.5 %, and
+the front spans the trade-off. Five runs per part are vmapped in one jitted call (default settings)."""
+
+import numpy as np
+import pytest
+
+import fpjax.allocation  # noqa: F401
+from fpjax.allocation.bounds import makespan_lower_bound
+from fpjax.allocation.problem import build_problem
+from fpjax.allocation.run import run_nsga2
+from fpjax.config import Stage1Config, identical_airs
+from fpjax.surfaces import PAPER_PARTS
+
+
+@pytest.mark.parametrize("name", ["dome", "curved"])
+def test_five_seeds_reach_the_bound(name):
+    paper = PAPER_PARTS[name]
+    instance, _ = paper.build()
+    airs = identical_airs(2, transition_time=paper.transition_time)
+    config = Stage1Config()  # population 200, 500 generations
+    state, _, _ = run_nsga2(build_problem(instance, airs), config, seeds=(0, 1, 2, 3, 4))
+    bound = makespan_lower_bound(instance, airs)["makespan"]
+    assert bound == pytest.approx(instance.single_air_time(0.1, paper.transition_time) / 2)
+    objectives, rank = np.asarray(state.objectives, dtype=np.float64), np.asarray(state.rank)
+    for run in range(5):
+        front = objectives[run][rank[run] == 0]  # minimised: makespan, -min_distance, consecutive
+        best_t = front[:, 0].min()
+        assert best_t <= bound * 1.005, (name, run, best_t, bound)
+        at_best_t = front[np.argmin(front[:, 0])]
+        widest = front[np.argmin(front[:, 1])]
+        # Table 2's shape: the best min_distance is another solution, bought with a longer makespan,
+        # and the front reaches well past the best makespan.
+        assert -widest[1] > -at_best_t[1] and widest[0] > best_t, (name, run, widest, at_best_t)
+        assert front[:, 0].max() > 1.1 * best_t, (name, run)

@@ -36,14 +36,21 @@ from fpjax.surfaces import PAPER_PARTS  # noqa: E402
 NAMES = ("makespan", "min_distance", "consecutive_distance")
 
 
-def median_rate(fn, population: int, repeats: int) -> float:
-    fn()  # warm up (and compile)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return population / float(np.median(times))
+def block_rates(ours, theirs, population: int, rounds: int) -> tuple[float, float, float]:
+    """Evaluations per second of both, timed in alternating blocks (this machine's speed drifts by tens
+    of percent over a minute), and the median of the blocks' ratios. Each block starts with an untimed
+    call: a search calls back to back, so neither side is timed cold."""
+    ours(), theirs()  # compile and warm up
+    r_ours, r_theirs = [], []
+    for _ in range(rounds):
+        for fn, rates, calls in ((ours, r_ours, 10), (theirs, r_theirs, 3)):
+            fn()
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                fn()
+            rates.append(population * calls / (time.perf_counter() - t0))
+    ratio = float(np.median(np.array(r_ours) / np.array(r_theirs)))
+    return float(np.median(r_ours)), float(np.median(r_theirs)), ratio
 
 
 # --- pymoo's side: the same encoding and operators, in numpy -----------------------------------------
@@ -149,7 +156,7 @@ def main() -> None:
     parser.add_argument("--generations", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--seeds", type=int, default=1, help="runs per side for the hypervolume comparison (1)")
-    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=8, help="timed blocks per side for the evaluation rates (8)")
     args = parser.parse_args()
 
     paper = PAPER_PARTS[args.part]
@@ -174,11 +181,12 @@ def main() -> None:
     npv = NumpyStage1(instance, airs)
     perm, counts = np.asarray(pop.perm), np.asarray(pop.counts)
     diff = np.abs(np.asarray(ours(pop), dtype=np.float64) - npv.evaluate(perm, counts)).max()
-    rate_ours = median_rate(lambda: jax.block_until_ready(ours(pop)), args.population, args.repeats)
-    rate_np = median_rate(lambda: npv.evaluate(perm, counts), args.population, max(3, args.repeats // 4))
-    print(f"evaluation, fpjax (jit, float32):  {rate_ours:10,.0f} per second")
+    rate_ours, rate_np, ratio = block_rates(
+        lambda: jax.block_until_ready(ours(pop)), lambda: npv.evaluate(perm, counts), args.population, args.repeats
+    )
+    print(f"evaluation, fpjax (jit, float32):  {rate_ours:10,.0f} per second (median of {args.repeats} blocks)")
     print(f"evaluation, numpy (vectorised):    {rate_np:10,.0f} per second   (largest difference {diff:.1e})")
-    print(f"ratio fpjax / numpy:               {rate_ours / rate_np:10.1f} x")
+    print(f"ratio fpjax / numpy:               {ratio:10.1f} x   (median of the blocks' ratios)")
 
     # 2. The whole fpjax run (the first seed's timings; later seeds reuse the compiled functions).
     seeds = list(range(args.seed, args.seed + args.seeds))

@@ -123,9 +123,9 @@ def _chunk_positions(
     pos = a + frac[..., None] * (b - a)
     # Laying samples of this chunk overwrite the moving ones (the others go to a dropped extra sample).
     local = w.laid_at - chunk * size
-    target = jnp.where((local >= 0) & (local < size), local, size)
+    target = jnp.where((local >= 0) & (local < size), local, size)  # size: out of range, dropped
     air = jnp.broadcast_to(sched.air[:, None], target.shape)
-    pos = jnp.concatenate([pos, jnp.zeros((n, 1, 3), dtype)], axis=1).at[air, target].set(w.laid)[:, :size]
+    pos = pos.at[air, target].set(w.laid, mode="drop")
     active = (sched.n_tasks[:, None] > 0) & (tau[None] <= w.last_finish[:, None])
     return pos, active
 

@@ -66,8 +66,9 @@ def test_same_seed_same_file_and_no_recompilation(panel):
         again = allocate(panel, airs, SMALL)
     assert dumps(allocation_to_json(again, "panel")) == first
     assert compiling.compiles == 0  # same shapes: every compiled function is reused
-    other_seed = allocate(panel, airs, Stage1Config(population=16, generations=9, chunk=3, seed=5))
-    assert other_seed.extra["compiles"] == 0  # seed and budget are not compiled in
+    with CompileTimer() as compiling:
+        other_seed = allocate(panel, airs, Stage1Config(population=16, generations=9, chunk=3, seed=5))
+    assert compiling.compiles == 0  # seed and budget are not compiled in, nor the front's size
     assert dumps(allocation_to_json(other_seed, "panel")) != first
 
 

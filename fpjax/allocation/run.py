@@ -158,13 +158,14 @@ def final_front(
 ) -> list[Solution]:
     """The distinct non-dominated chromosomes of a final population, every number in float64."""
     problem64 = build_problem(instance, airs, dtype=jnp.float64)
+    # The whole population (a fixed shape: compiled once), then its distinct chromosomes.
+    values, sched = jax.device_get(_exact(problem64, population, config.objectives))
     perm, counts = np.asarray(population.perm), np.asarray(population.counts)
     keep = _unique_rows(perm, counts)
     perm, counts = perm[keep], counts[keep]
-    values, sched = jax.device_get(
-        _exact(problem64, Chromosome(jnp.asarray(perm), jnp.asarray(counts)), config.objectives)
-    )
-    minimised = np.stack([SIGN[k] * np.asarray(values[k]) for k in config.objectives], axis=1)
+    values = {k: np.asarray(v)[keep] for k, v in values.items()}
+    sched = jax.tree.map(lambda x: np.asarray(x)[keep], sched)
+    minimised = np.stack([SIGN[k] * values[k] for k in config.objectives], axis=1)
     on_front = np.flatnonzero(nondominated(minimised))
     order = on_front[np.lexsort(minimised[on_front].T[::-1])]  # by the first objective, then the next
     solutions = []

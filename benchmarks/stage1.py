@@ -36,10 +36,11 @@ from fpjax.surfaces import PAPER_PARTS  # noqa: E402
 NAMES = ("makespan", "min_distance", "consecutive_distance")
 
 
-def block_rates(ours, theirs, population: int, rounds: int) -> tuple[float, float, float]:
+def block_rates(ours, theirs, population: int, rounds: int) -> dict[str, float]:
     """Evaluations per second of both, timed in alternating blocks (this machine's speed drifts by tens
-    of percent over a minute), and the median of the blocks' ratios. Each block starts with an untimed
-    call: a search calls back to back, so neither side is timed cold."""
+    of percent over a minute): the median and the best block of each, and the median of the blocks'
+    ratios. Each block starts with an untimed call: a search calls back to back, so neither side is
+    timed cold."""
     ours(), theirs()  # compile and warm up
     r_ours, r_theirs = [], []
     for _ in range(rounds):
@@ -49,8 +50,14 @@ def block_rates(ours, theirs, population: int, rounds: int) -> tuple[float, floa
             for _ in range(calls):
                 fn()
             rates.append(population * calls / (time.perf_counter() - t0))
-    ratio = float(np.median(np.array(r_ours) / np.array(r_theirs)))
-    return float(np.median(r_ours)), float(np.median(r_theirs)), ratio
+    r_ours, r_theirs = np.array(r_ours), np.array(r_theirs)
+    return {
+        "ours": float(np.median(r_ours)),
+        "theirs": float(np.median(r_theirs)),
+        "ours_best": float(r_ours.max()),
+        "theirs_best": float(r_theirs.max()),
+        "ratio": float(np.median(r_ours / r_theirs)),
+    }
 
 
 # --- pymoo's side: the same encoding and operators, in numpy -----------------------------------------
@@ -181,12 +188,19 @@ def main() -> None:
     npv = NumpyStage1(instance, airs)
     perm, counts = np.asarray(pop.perm), np.asarray(pop.counts)
     diff = np.abs(np.asarray(ours(pop), dtype=np.float64) - npv.evaluate(perm, counts)).max()
-    rate_ours, rate_np, ratio = block_rates(
+    rates = block_rates(
         lambda: jax.block_until_ready(ours(pop)), lambda: npv.evaluate(perm, counts), args.population, args.repeats
     )
-    print(f"evaluation, fpjax (jit, float32):  {rate_ours:10,.0f} per second (median of {args.repeats} blocks)")
-    print(f"evaluation, numpy (vectorised):    {rate_np:10,.0f} per second   (largest difference {diff:.1e})")
-    print(f"ratio fpjax / numpy:               {ratio:10.1f} x   (median of the blocks' ratios)")
+    print(
+        f"evaluation, fpjax (jit, float32):  {rates['ours']:10,.0f} per second (median of {args.repeats} blocks; best {rates['ours_best']:,.0f})"
+    )
+    print(
+        f"evaluation, numpy (vectorised):    {rates['theirs']:10,.0f} per second (best {rates['theirs_best']:,.0f}; largest difference {diff:.1e})"
+    )
+    print(
+        f"ratio fpjax / numpy:               {rates['ratio']:10.1f} x   (median of the blocks' ratios; "
+        f"best against best {rates['ours_best'] / rates['theirs_best']:.1f} x)"
+    )
 
     # 2. The whole fpjax run (the first seed's timings; later seeds reuse the compiled functions).
     seeds = list(range(args.seed, args.seed + args.seeds))

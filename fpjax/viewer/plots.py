@@ -65,3 +65,29 @@ def plot_part(instance: Instance, mesh, path: str, highlight: str | None = None,
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def main(out_dir: str = "docs/images") -> None:
+    """Write the built-in parts' pictures of docs/parts.md: `python -m fpjax.viewer.plots [DIR]`."""
+    import sys
+    from pathlib import Path
+
+    from fpjax.surfaces import PAPER_PARTS
+
+    out = Path(sys.argv[1] if len(sys.argv) > 1 else out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, paper in PAPER_PARTS.items():
+        instance, mesh = paper.build()
+        sizes = " + ".join(str(s) for s in instance.layer_sizes)
+        plot_part(
+            instance,
+            mesh,
+            str(out / f"{name}.png"),
+            highlight="L2-P18",
+            title=f"{name} ({paper.paper_case}): {sizes} tool-paths",
+        )
+        print(f"wrote {out / f'{name}.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -122,7 +122,9 @@ def summary(result) -> str:
     lb = result.lower_bound
     best_t = min(s.objectives.get("makespan", np.inf) for s in sols) if "makespan" in names else None
     chosen_t = sols[result.chosen].objectives.get("makespan")
-    line = f"lower bound on makespan {lb['makespan']:.1f} s (work / n {lb['work']:.1f} s, prerequisite chain {lb['chain']:.1f} s)"
+    same = len({(a.speed, a.transition_time) for a in result.airs}) == 1
+    work = "work / n" if same else "work shared fractionally"
+    line = f"lower bound on makespan {lb['makespan']:.1f} s ({work} {lb['work']:.1f} s, prerequisite chain {lb['chain']:.1f} s)"
     if best_t is not None:
         line += f"; gap: best {100 * (best_t / lb['makespan'] - 1):.2f} %, chosen {100 * (chosen_t / lb['makespan'] - 1):.2f} %"
     lines.append(line)

@@ -130,7 +130,7 @@ def summary(result) -> str:
     lines.append(line)
     rate = result.evaluations / max(result.run_seconds, 1e-9)
     lines.append(
-        f"front: {len(sols)} solutions; {result.evaluations:,} evaluations in {result.run_seconds:.1f} s "
+        f"front: {len(sols)} solution{'' if len(sols) == 1 else 's'}; {result.evaluations:,} evaluations in {result.run_seconds:.1f} s "
         f"({rate:,.0f} per second), after {result.compile_seconds:.1f} s of compiling"
     )
     return "\n".join(lines)

@@ -92,11 +92,11 @@ def _windows(problem: AllocationProblem, chrom: Chromosome, sched: Schedule) -> 
     # below it), then a blend of its two waypoints.
     cum = problem.cumlen[k]  # [N, M]
     seg = jnp.minimum(jnp.sum(cum[:, None, 1:-1] <= arc[..., None], axis=-1), cum.shape[1] - 2)  # [N, L]
-    rows = jnp.arange(k.shape[0])[:, None]
-    c0 = cum[rows, seg]
-    w = jnp.clip((arc - c0) * problem.inv_seglen[k[:, None], seg], 0.0, 1.0)
-    a = problem.waypoints[k[:, None], seg]
-    laid = a + w[..., None] * (problem.waypoints[k[:, None], seg + 1] - a)
+    c0 = jnp.take_along_axis(cum, seg, axis=1)
+    w = jnp.clip((arc - c0) * jnp.take_along_axis(problem.inv_seglen[k], seg, axis=1), 0.0, 1.0)
+    a = jnp.take_along_axis(problem.waypoints[k], seg[..., None], axis=1)
+    d = jnp.take_along_axis(problem.seg_vectors[k], seg[..., None], axis=1)
+    laid = a + w[..., None] * d
     laid_at = jnp.where((tau <= sched.finish[:, None]) & (js < n_samples), js, n_samples)
     last_finish = jnp.max(jnp.where(has_rank, finish_rank, -jnp.inf), axis=1)
     return _Windows(first_row, second_row, j_next, laid, laid_at, last_finish)

@@ -32,6 +32,7 @@ class AllocationProblem:
     hausdorff: jax.Array  # [N, N] m: symmetric Hausdorff distance of the waypoint sets
     cumlen: jax.Array  # [N, M] m: arc length at each waypoint (padding: the tool-path's length)
     inv_seglen: jax.Array  # [N, M - 1] 1/m: inverse segment lengths (0 for zero-length padding)
+    seg_vectors: jax.Array  # [N, M - 1, 3] m: w[m + 1] - w[m]
     waypoints: jax.Array  # [N, M, 3]
     centroids: jax.Array  # [N, 3]: mean of each tool-path's waypoints (for spatial seeds)
     speed: jax.Array  # [n] m/s
@@ -74,6 +75,7 @@ jax.tree_util.register_dataclass(
         "hausdorff",
         "cumlen",
         "inv_seglen",
+        "seg_vectors",
         "waypoints",
         "centroids",
         "speed",
@@ -168,6 +170,7 @@ def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float
         hausdorff=f(hausdorff_matrix(instance.waypoints)),
         cumlen=f(cumlen),
         inv_seglen=f(inv_seglen),
+        seg_vectors=f(np.diff(instance.waypoints, axis=1)),
         waypoints=f(instance.waypoints),
         centroids=f(np.array([instance.toolpath(k).waypoints.mean(axis=0) for k in range(n)])),
         speed=f([a.speed for a in airs]),

@@ -5,7 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from fpjax.allocation.problem import block_size, grid_size, hausdorff_matrix, laying_samples, time_step
+from fpjax.allocation.problem import (
+    block_size,
+    grid_size,
+    hausdorff_matrix,
+    laying_samples,
+    prerequisite_index,
+    time_step,
+)
 
 
 class NumpyStage1:
@@ -17,13 +24,9 @@ class NumpyStage1:
         self.trans = np.array([a.transition_time for a in airs])
         self.weight = np.array([a.idle_weight for a in airs])
         self.lengths = instance.lengths
-        width = max(1, int(instance.prerequisites.sum(1).max()))
-        self.prereq_idx = np.full((instance.n_paths, width), instance.n_paths)
-        for k in range(instance.n_paths):
-            js = np.flatnonzero(instance.prerequisites[k])
-            self.prereq_idx[k, : len(js)] = js
+        self.prereq_idx = prerequisite_index(instance)
         self.wp = instance.waypoints
-        seg = np.linalg.norm(np.diff(self.wp, axis=1), axis=-1)
+        seg = instance.segment_lengths
         self.cum = np.concatenate([np.zeros((len(seg), 1)), np.cumsum(seg, axis=1)], axis=1)
         self.H = hausdorff_matrix(self.wp)
         self.dt = time_step(instance, airs)

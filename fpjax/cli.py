@@ -43,9 +43,8 @@ def describe_part(part, speed: float, transition_time: float | None) -> str:
         wp = inst.n_waypoints[rows]
         count = f"{wp.min()}" if wp.min() == wp.max() else f"{wp.min()}-{wp.max()}"
         lines.append(f"  layer {z + 1}: {size} tool-paths, {count} waypoints, {inst.lengths[rows].sum():.3f} m")
-    seg = np.linalg.norm(np.diff(inst.waypoints, axis=1), axis=-1)[inst.waypoint_mask[:, 1:]]
     lines.append(
-        f"total length {inst.lengths.sum():.3f} m; waypoint spacing median {np.median(seg):.4f} m; "
+        f"total length {inst.lengths.sum():.3f} m; waypoint spacing median {inst.median_spacing:.4f} m; "
         f"tow width {inst.tow_width:g} m"
     )
     single = inst.single_air_time(speed, t_t)

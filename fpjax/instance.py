@@ -89,9 +89,19 @@ class Instance:
         return self.waypoint_mask.sum(axis=1)
 
     @cached_property
+    def segment_lengths(self) -> np.ndarray:
+        """[N, M - 1] m: each segment's length (padded segments are 0)."""
+        return np.linalg.norm(np.diff(self.waypoints, axis=1), axis=-1)
+
+    @cached_property
     def lengths(self) -> np.ndarray:
         """[N] m: the sum of each polyline's segment lengths (padding adds nothing)."""
-        return np.linalg.norm(np.diff(self.waypoints, axis=1), axis=-1).sum(axis=1)
+        return self.segment_lengths.sum(axis=1)
+
+    @cached_property
+    def median_spacing(self) -> float:
+        """m: the median waypoint spacing over every real segment of every tool-path."""
+        return float(np.median(self.segment_lengths[self.waypoint_mask[:, 1:]]))
 
     @cached_property
     def index(self) -> dict[str, int]:

@@ -48,14 +48,17 @@ class PaperPart:
     paper_case: str
 
 
+def _panel_axis_z() -> float:
+    """Height of the cylinder's axis: the panel's edges stand at PANEL_BOTTOM_Z."""
+    return PANEL_BOTTOM_Z - np.sqrt(PANEL_RADIUS**2 - (PANEL_CHORD / 2) ** 2)
+
+
 def _panel_height(x: np.ndarray) -> np.ndarray:
-    centre_z = PANEL_BOTTOM_Z - np.sqrt(PANEL_RADIUS**2 - (PANEL_CHORD / 2) ** 2)
-    return centre_z + np.sqrt(PANEL_RADIUS**2 - x**2)
+    return _panel_axis_z() + np.sqrt(PANEL_RADIUS**2 - x**2)
 
 
 def _panel_normal(points: np.ndarray) -> np.ndarray:
-    centre_z = PANEL_BOTTOM_Z - np.sqrt(PANEL_RADIUS**2 - (PANEL_CHORD / 2) ** 2)
-    radial = np.column_stack([points[:, 0], np.zeros(len(points)), points[:, 2] - centre_z])
+    radial = np.column_stack([points[:, 0], np.zeros(len(points)), points[:, 2] - _panel_axis_z()])
     return radial / np.linalg.norm(radial, axis=1, keepdims=True)
 
 
@@ -121,9 +124,13 @@ def _grid_faces(n_u: int, n_v: int) -> np.ndarray:
     return np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
 
 
+def _dome_rim() -> float:
+    """Polar angle of the rim: the meridians of layer 1 end there."""
+    return np.radians(DOME_OPENING_DEG) + DOME_SPACING * (DOME_LAYER_WAYPOINTS[0] - 1) / DOME_RADIUS
+
+
 def _dome_centre_z() -> float:
-    rim = np.radians(DOME_OPENING_DEG) + DOME_SPACING * (DOME_LAYER_WAYPOINTS[0] - 1) / DOME_RADIUS
-    return DOME_BOTTOM_Z - DOME_RADIUS * np.cos(rim)
+    return DOME_BOTTOM_Z - DOME_RADIUS * np.cos(_dome_rim())
 
 
 def _sphere_points(polar: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
@@ -147,6 +154,7 @@ def dome() -> tuple[Instance, trimesh.Trimesh]:
     start = np.radians(DOME_OPENING_DEG)
     tan_cross = np.sqrt(1 - DOME_CROSS_COS**2) / DOME_CROSS_COS
     specs = ((1.0, 0.0), (DOME_CROSS_COS, tan_cross), (DOME_CROSS_COS, -tan_cross))  # (cos, tan) of the angle
+    centre = np.array([0.0, 0.0, _dome_centre_z()])
     layers = []
     for z, ((cos_a, tan_a), size, n_wp) in enumerate(zip(specs, DOME_LAYER_SIZES, DOME_LAYER_WAYPOINTS)):
         polar = start + np.arange(n_wp) * DOME_SPACING * cos_a / DOME_RADIUS  # equal arc steps
@@ -156,7 +164,6 @@ def dome() -> tuple[Instance, trimesh.Trimesh]:
         layer = []
         for k in range(size):
             wp = _sphere_points(polar, 2 * np.pi * k / size + sweep)
-            centre = np.array([0.0, 0.0, _dome_centre_z()])
             layer.append(ToolPath(id=f"L{z + 1}-P{k + 1:02d}", waypoints=wp, normals=(wp - centre) / DOME_RADIUS))
         layers.append(layer)
     instance = build_instance("dome", layers, tow_width=DEFAULT_TOW_WIDTH, source="dome")
@@ -165,8 +172,7 @@ def dome() -> tuple[Instance, trimesh.Trimesh]:
 
 def dome_mesh(n_polar: int = 24, n_azimuth: int = 96) -> trimesh.Trimesh:
     """The dome from its pole to its rim as a triangle mesh with outward normals."""
-    rim = np.radians(DOME_OPENING_DEG) + DOME_SPACING * (DOME_LAYER_WAYPOINTS[0] - 1) / DOME_RADIUS
-    polar = np.linspace(0.0, rim, n_polar + 1)[1:]
+    polar = np.linspace(0.0, _dome_rim(), n_polar + 1)[1:]
     azimuth = np.linspace(0.0, 2 * np.pi, n_azimuth, endpoint=False)
     gp, ga = np.meshgrid(polar, azimuth, indexing="ij")
     ring = _sphere_points(gp.ravel(), ga.ravel())

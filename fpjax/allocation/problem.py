@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import jax
@@ -52,20 +51,6 @@ class AllocationProblem:
         per_chunk = self.block * self.chunk_blocks
         return -(-self.n_grid // per_chunk) * self.chunk_blocks
 
-    @property
-    def layer_offsets(self) -> tuple[int, ...]:
-        return tuple(int(x) for x in np.concatenate([[0], np.cumsum(self.layer_sizes)[:-1]]))
-
-    def astype(self, dtype) -> AllocationProblem:
-        """The same problem with every float array in `dtype`."""
-        changes = {
-            f.name: getattr(self, f.name).astype(dtype)
-            for f in dataclasses.fields(self)
-            if isinstance(getattr(self, f.name), jax.Array)
-            and jnp.issubdtype(getattr(self, f.name).dtype, jnp.floating)
-        }
-        return dataclasses.replace(self, **changes)
-
 
 jax.tree_util.register_dataclass(
     AllocationProblem,
@@ -89,7 +74,7 @@ jax.tree_util.register_dataclass(
 )
 
 
-CHUNK_SAMPLES = 512  # grid samples per chunk: [population, n, 256, 3] floats stay in cache
+CHUNK_SAMPLES = 512  # grid samples per chunk: a population's [n, 512, 3] floats stay in cache
 
 
 def hausdorff_matrix(waypoints: np.ndarray, rows_per_chunk: int = 64) -> np.ndarray:
@@ -108,8 +93,7 @@ def time_step(instance: Instance, airs: tuple[AIRSpec, ...]) -> float:
     """MODEL.md: the instance's `time_step`, else the median waypoint spacing over the fastest speed."""
     if instance.time_step is not None:
         return float(instance.time_step)
-    seg = np.linalg.norm(np.diff(instance.waypoints, axis=1), axis=-1)[instance.waypoint_mask[:, 1:]]
-    return float(np.median(seg) / max(a.speed for a in airs))
+    return instance.median_spacing / max(a.speed for a in airs)
 
 
 def serial_time_bound(instance: Instance, airs: tuple[AIRSpec, ...]) -> float:
@@ -138,6 +122,16 @@ def laying_samples(instance: Instance, airs: tuple[AIRSpec, ...]) -> int:
     return int(np.floor(longest / time_step(instance, airs))) + 2
 
 
+def prerequisite_index(instance: Instance) -> np.ndarray:
+    """[N, P] int32: each tool-path's prerequisites, padded with N (a slot whose finish stays 0)."""
+    n = instance.n_paths
+    index = np.full((n, max(1, int(instance.prerequisites.sum(axis=1).max()))), n, dtype=np.int32)
+    for k in range(n):
+        js = np.flatnonzero(instance.prerequisites[k])
+        index[k, : len(js)] = js
+    return index
+
+
 def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float32) -> AllocationProblem:
     """The arrays of Stage 1 for `instance` worked by `airs`."""
     if not airs:
@@ -146,13 +140,7 @@ def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float
     if any(fixed) and not all(fixed):
         raise ValueError("mix of fixed and mobile bases: give every AIR a fixed base or none")
     n = instance.n_paths
-    counts = instance.prerequisites.sum(axis=1)
-    width = max(1, int(counts.max()))
-    prereq_idx = np.full((n, width), n, dtype=np.int32)
-    for k in range(n):
-        js = np.flatnonzero(instance.prerequisites[k])
-        prereq_idx[k, : len(js)] = js
-    seg = np.linalg.norm(np.diff(instance.waypoints, axis=1), axis=-1)
+    seg = instance.segment_lengths
     cumlen = np.concatenate([np.zeros((n, 1)), np.cumsum(seg, axis=1)], axis=1)
     inv_seglen = np.divide(1.0, seg, out=np.zeros_like(seg), where=seg > 0)
     pts = instance.waypoints[instance.waypoint_mask]
@@ -166,7 +154,7 @@ def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float
         laying_samples=laying_samples(instance, airs),
         fixed_bases=all(fixed),
         lengths=f(instance.lengths),
-        prereq_idx=jnp.asarray(prereq_idx),
+        prereq_idx=jnp.asarray(prerequisite_index(instance)),
         hausdorff=f(hausdorff_matrix(instance.waypoints)),
         cumlen=f(cumlen),
         inv_seglen=f(inv_seglen),

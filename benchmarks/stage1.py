@@ -216,6 +216,7 @@ def main() -> None:
                 f"{result.evaluations / result.run_seconds:,.0f} evaluations per second in the search"
             )
             search_seconds = result.run_seconds
+            result_rate = result.evaluations / result.run_seconds
         fronts_ours.append(
             np.array(
                 [
@@ -245,7 +246,12 @@ def main() -> None:
         res = minimize(problem_pm, algorithm, ("n_gen", args.generations + 1), seed=seed, verbose=False)
         wall_pm = time.perf_counter() - t0
         if seed == seeds[0]:
-            print(f"pymoo run:  {wall_pm:6.1f} s wall; fpjax's search is {wall_pm / search_seconds:.0f} x faster")
+            rate_pm = res.algorithm.evaluator.n_eval / wall_pm
+            print(
+                f"pymoo run:  {wall_pm:6.1f} s wall, {rate_pm:,.0f} evaluations per second over its run (operators "
+                f"and sorting included); fpjax's search is {wall_pm / search_seconds:.0f} x faster, "
+                f"{result_rate / rate_pm:.0f} x its evaluations per second"
+            )
         f_pm = np.atleast_2d(res.F)
         fronts_pm.append(f_pm[nondominated(f_pm)])
 

@@ -13,19 +13,27 @@ from typing import Any
 from fpjax.errors import InputError
 
 
-def read_json(path: str | os.PathLike) -> Any:
-    """Parse a JSON file; a missing file or invalid JSON is an InputError naming the file."""
+def read_text(path: str | os.PathLike) -> str:
+    """A UTF-8 file's text; a missing or unreadable file is an InputError naming it."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(str(path), None, "no such file") from None
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(str(path), None, f"cannot read: {err}") from None
+
+
+def parse_json(text: str, file: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as err:
-        raise InputError(str(path), None, f"invalid JSON at line {err.lineno} column {err.colno}: {err.msg}") from None
+        raise InputError(file, None, f"invalid JSON at line {err.lineno} column {err.colno}: {err.msg}") from None
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """Parse a JSON file; a missing file or invalid JSON is an InputError naming the file."""
+    return parse_json(read_text(path), str(path))
 
 
 def check_keys(obj: Any, file: str, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> dict:

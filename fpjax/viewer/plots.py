@@ -68,7 +68,7 @@ def plot_part(instance: Instance, mesh, path: str, highlight: str | None = None,
 
 
 def main(out_dir: str = "docs/images") -> None:
-    """Write the built-in parts' pictures of docs/parts.md: `python -m fpjax.viewer.plots [DIR]`."""
+    """Write the pictures of docs/parts.md and docs/robot.md: `python -m fpjax.viewer.plots [DIR]`."""
     import sys
     from pathlib import Path
 
@@ -87,6 +87,17 @@ def main(out_dir: str = "docs/images") -> None:
             title=f"{name} ({paper.paper_case}): {sizes} tool-paths",
         )
         print(f"wrote {out / f'{name}.png'}")
+
+    import numpy as np
+
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.viewer.robot_plot import plot_robot
+
+    robot = load_robot("fpjax-6dof")
+    plot_robot(robot, str(out / "robot.png"), title="fpjax-6dof at rest (every joint at zero)")
+    bent = np.radians([0.0, 60.0, 60.0, 0.0, 45.0, 0.0])
+    plot_robot(robot, str(out / "robot-bent.png"), q=bent, title="fpjax-6dof at joints (0, 60, 60, 0, 45, 0) deg")
+    print(f"wrote {out / 'robot.png'} and {out / 'robot-bent.png'}")
 
 
 if __name__ == "__main__":

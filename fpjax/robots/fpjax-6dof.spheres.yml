@@ -1,0 +1,59 @@
+robot: fpjax-6dof
+comment: spheres in link frames (m); self_collision_ignore found by python -m fpjax.kinematics.self_collision
+  fpjax-6dof --samples 20000 --seed 0 (adjacent bodies are never checked)
+collision_spheres:
+  base_top:
+  - center: [0.1, 0.1, -0.075]
+    radius: 0.145
+  - center: [0.1, -0.1, -0.075]
+    radius: 0.145
+  - center: [-0.1, 0.1, -0.075]
+    radius: 0.145
+  - center: [-0.1, -0.1, -0.075]
+    radius: 0.145
+  - center: [0.1, 0.1, -0.225]
+    radius: 0.145
+  - center: [0.1, -0.1, -0.225]
+    radius: 0.145
+  - center: [-0.1, 0.1, -0.225]
+    radius: 0.145
+  - center: [-0.1, -0.1, -0.225]
+    radius: 0.145
+  link_1:
+  - center: [0.0, 0.0, 0.25]
+    radius: 0.13
+  link_2:
+  - center: [0.0, 0.0, 0.14]
+    radius: 0.1
+  - center: [0.0, 0.0, 0.41]
+    radius: 0.1
+  link_3:
+  - center: [0.0, 0.0, 0.0]
+    radius: 0.1
+  link_4:
+  - center: [0.0, 0.0, 0.0]
+    radius: 0.08
+  - center: [0.0, 0.0, 0.15]
+    radius: 0.08
+  link_5:
+  - center: [0.0, 0.0, 0.0]
+    radius: 0.08
+  head:
+  - center: [0.0, 0.0, 0.06]
+    radius: 0.09
+  - center: [0.0, 0.0, 0.15]
+    radius: 0.065
+  roller:
+  - center: [0.0, -0.03, 0.0]
+    radius: 0.05
+  - center: [0.0, 0.0, 0.0]
+    radius: 0.05
+  - center: [0.0, 0.03, 0.0]
+    radius: 0.05
+self_collision_ignore:
+  base_top: [link_2, link_3]
+  head: [link_1, link_2, link_3, link_4]
+  link_1: [link_3, link_4, link_5, roller]
+  link_2: [link_4, link_5, roller]
+  link_3: [link_5, roller]
+  link_4: [roller]

@@ -1,0 +1,165 @@
+"""A jitted augmented-Lagrangian solver for small smooth problems with box bounds:
+
+    minimise f(x, p)  subject to  g(x, p) <= 0,  h(x, p) = 0,  lower <= x <= upper.
+
+Outer loop (Powell-Hestenes-Rockafellar): minimise the augmented Lagrangian
+    L(x) = f + sum (mu/2) max(0, g + lam_g/mu)^2 + sum lam_h h + (mu/2) h^2
+over the box, then lam_g <- max(0, lam_g + mu g), lam_h <- lam_h + mu h, and mu grows while the
+violation does not fall fast enough. Inner loop: L-BFGS with a zoom line search (optax), each step
+projected on the box (`optax.projections.projection_box`). Both loops have static budgets and exit
+early: the outer loop once the violation is below `tolerance` and the step below `step_tolerance`,
+the inner one once the projected gradient is small. Bounds that block the gradient are treated as
+active (that component of the gradient is zeroed for L-BFGS), the usual cure for projected
+quasi-Newton steps that would otherwise stall on a bound. Everything is a pure function of arrays, so it
+vmaps over starts and jits once per problem shape.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+CONVERGED, MAX_ITERATIONS, NOT_FINITE = 0, 1, 2
+STATUS_NAMES = {CONVERGED: "converged", MAX_ITERATIONS: "iteration budget spent", NOT_FINITE: "not finite"}
+
+
+class SolverConfig(NamedTuple):
+    """Static settings (hashable): iteration budgets, penalties, tolerances."""
+
+    outer_iterations: int = 40
+    inner_iterations: int = 60
+    penalty: float = 100.0  # initial mu
+    penalty_growth: float = 10.0
+    penalty_max: float = 1e12
+    tolerance: float = 1e-9  # largest constraint violation accepted (constraint units)
+    step_tolerance: float = 1e-10  # an outer step that moves x less than this ends the search
+    gradient_tolerance: float = 1e-12  # the inner loop stops when the projected gradient is this small
+    memory: int = 10  # L-BFGS history
+
+
+DEFAULT_CONFIG = SolverConfig()
+
+
+class Solution(NamedTuple):
+    x: jax.Array  # [n]
+    objective: jax.Array  # []
+    inequality: jax.Array  # [m_g] g(x): <= 0 when satisfied
+    equality: jax.Array  # [m_h] h(x)
+    violation: jax.Array  # []: max(max g, max |h|, 0)
+    status: jax.Array  # [] int32: CONVERGED, MAX_ITERATIONS or NOT_FINITE
+    outer_iterations: jax.Array  # [] int32
+    inner_iterations: jax.Array  # [] int32: summed over the outer iterations
+
+
+def violation_of(g, h):
+    worst_g = jnp.max(g, initial=0.0) if g.size else jnp.zeros((), g.dtype)
+    worst_h = jnp.max(jnp.abs(h), initial=0.0) if h.size else jnp.zeros((), h.dtype)
+    return jnp.maximum(jnp.maximum(worst_g, worst_h), 0.0)
+
+
+def solve(
+    objective: Callable,
+    inequality: Callable,
+    equality: Callable,
+    x0,
+    lower,
+    upper,
+    params=None,
+    config: SolverConfig = DEFAULT_CONFIG,
+) -> Solution:
+    """Solve from one start x0 [n]; `params` is passed to every function (vmap over it, or over x0).
+    objective(x, params) -> [], inequality(x, params) -> [m_g], equality(x, params) -> [m_h]."""
+    x0 = jnp.asarray(x0)
+    lower = jnp.broadcast_to(jnp.asarray(lower, x0.dtype), x0.shape)
+    upper = jnp.broadcast_to(jnp.asarray(upper, x0.dtype), x0.shape)
+    project = lambda x: optax.projections.projection_box(x, lower, upper)  # noqa: E731
+    x0 = project(x0)
+    g0, h0 = inequality(x0, params), equality(x0, params)
+    opt = optax.lbfgs(memory_size=config.memory)
+
+    def inner(x, lam_g, lam_h, mu):
+        def merit(xx):
+            g, h = inequality(xx, params), equality(xx, params)
+            shifted = jnp.maximum(g + lam_g / mu, 0.0)
+            return (
+                objective(xx, params)
+                + 0.5 * mu * jnp.sum(shifted**2)
+                - 0.5 * jnp.sum(lam_g**2) / mu
+                + jnp.sum(lam_h * h)
+                + 0.5 * mu * jnp.sum(h**2)
+            )
+
+        value_and_grad = optax.value_and_grad_from_state(merit)
+
+        def cond(c):
+            k, _, _, stationarity = c
+            return (k < config.inner_iterations) & (stationarity > config.gradient_tolerance)
+
+        def body(c):
+            k, xx, state, _ = c
+            value, grad = value_and_grad(xx, state=state)
+            # Stationarity on the box: how far a unit projected-gradient step moves x.
+            stationarity = jnp.max(jnp.abs(xx - project(xx - grad)))
+            # Bounds that hold a variable back are active: L-BFGS sees no gradient along them.
+            blocked = ((xx <= lower) & (grad > 0)) | ((xx >= upper) & (grad < 0))
+            grad = jnp.where(blocked, 0.0, grad)
+            updates, new_state = opt.update(grad, state, xx, value=value, grad=grad, value_fn=merit)
+            new = project(optax.apply_updates(xx, updates))
+            keep = stationarity <= config.gradient_tolerance  # already stationary: do not move
+            return k + 1, jnp.where(keep, xx, new), new_state, stationarity
+
+        init = (jnp.int32(0), x, opt.init(x), jnp.asarray(jnp.inf, x.dtype))
+        k, x, _, _ = jax.lax.while_loop(cond, body, init)
+        return x, k
+
+    def outer_cond(c):
+        k, _, _, _, _, viol, step, finite, _ = c
+        done = (viol <= config.tolerance) & (step <= config.step_tolerance)
+        return (k < config.outer_iterations) & ~done & finite
+
+    def outer_body(c):
+        k, x, lam_g, lam_h, mu, viol, _, _, inner_total = c
+        new, n_inner = inner(x, lam_g, lam_h, mu)
+        g, h = inequality(new, params), equality(new, params)
+        new_viol = violation_of(g, h)
+        lam_g = jnp.maximum(lam_g + mu * g, 0.0)
+        lam_h = lam_h + mu * h
+        mu = jnp.where(new_viol > 0.25 * viol, jnp.minimum(mu * config.penalty_growth, config.penalty_max), mu)
+        finite = jnp.all(jnp.isfinite(new)) & jnp.isfinite(new_viol)
+        step = jnp.max(jnp.abs(new - x))
+        return k + 1, new, lam_g, lam_h, mu, new_viol, step, finite, inner_total + n_inner
+
+    init = (
+        jnp.int32(0),
+        x0,
+        jnp.zeros_like(g0),
+        jnp.zeros_like(h0),
+        jnp.asarray(config.penalty, x0.dtype),
+        violation_of(g0, h0),
+        jnp.asarray(jnp.inf, x0.dtype),
+        jnp.asarray(True),
+        jnp.int32(0),
+    )
+    k, x, _, _, _, viol, step, finite, inner_total = jax.lax.while_loop(outer_cond, outer_body, init)
+    g, h = inequality(x, params), equality(x, params)
+    status = jnp.where(
+        ~finite,
+        NOT_FINITE,
+        jnp.where((viol <= config.tolerance) & (step <= config.step_tolerance), CONVERGED, MAX_ITERATIONS),
+    ).astype(jnp.int32)
+    return Solution(x, objective(x, params), g, h, viol, status, k, inner_total)
+
+
+def best_of(solutions: Solution, tolerance: float) -> Solution:
+    """The best of a vmapped batch: among those within `tolerance` the lowest objective, and when
+    none is, the least violating."""
+    finite = solutions.status != NOT_FINITE
+    feasible = finite & (solutions.violation <= tolerance)
+    by_objective = jnp.argmin(jnp.where(feasible, solutions.objective, jnp.inf))
+    by_violation = jnp.argmin(jnp.where(finite, solutions.violation, jnp.inf))
+    i = jnp.where(jnp.any(feasible), by_objective, by_violation)
+    return jax.tree_util.tree_map(lambda a: a[i], solutions)

@@ -88,7 +88,7 @@ def main() -> None:
     on_floor = np.array([name != "base_top" for name in s.link_names])  # the base stands on the floor
     print(
         f"{args.configs:,} configurations x 2 AIRs, {len(s.radii)} spheres each, {len(s.self_pairs)} self pairs, "
-        f"{len(points)} environment points (distance field {field.dims}, h = 1 cm)"
+        f"{len(points)} environment points (distance field {field.values.shape}, h = 1 cm)"
     )
     print(f"jax {jax.__version__} on {jax.devices()[0].platform}, {os.cpu_count()} CPUs")
 

@@ -6,10 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from fpjax import __version__
-from fpjax.cli_args import positive_number
+from fpjax.cli_args import degrees_list, positive_number
 from fpjax.errors import InputError
 
 DEFAULT_SPEED = 0.1  # m/s (paper, Table 1)
@@ -20,16 +18,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _angles(text: str) -> list[float]:
-    try:
-        values = [float(a) for a in text.split(",") if a.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated degrees like 0,90,45,-45, got {text!r}") from None
-    if not values or not all(np.isfinite(values)):
-        raise argparse.ArgumentTypeError(f"expected comma-separated degrees like 0,90,45,-45, got {text!r}")
-    return values
 
 
 def describe_part(part, speed: float, transition_time: float | None) -> str:
@@ -128,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("mesh", metavar="PART.stl")
     tp.add_argument(
         "--angles",
-        type=_angles,
+        type=degrees_list("0,90,45,-45"),
         default=[0.0, 90.0, 45.0, -45.0],
         help="ply angles in degrees about +z from +x, one layer each, laid in this order (0,90,45,-45); write --angles=-45,45 when the first is negative",
     )

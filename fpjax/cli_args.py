@@ -40,3 +40,19 @@ def number(positive: bool) -> Callable[[str], float]:
 
 positive_number = number(positive=True)
 nonnegative_number = number(positive=False)
+
+
+def degrees_list(example: str) -> Callable[[str], list[float]]:
+    """Comma-separated finite numbers (at least one; empty items skipped); `example` goes in the error."""
+
+    def parse(text: str) -> list[float]:
+        problem = f"expected comma-separated degrees like {example}, got {text!r}"
+        try:
+            values = [float(a) for a in text.split(",") if a.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(problem) from None
+        if not values or not all(np.isfinite(values)):
+            raise argparse.ArgumentTypeError(problem)
+        return values
+
+    return parse

@@ -2,21 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
-
-def _joint_values(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated degrees like 0,30,60,0,45,0, got {text!r}"
-        ) from None
-    if not all(np.isfinite(values)):
-        raise argparse.ArgumentTypeError(f"expected finite degrees, got {text!r}")
-    return values
+from fpjax.cli_args import degrees_list
 
 
 def describe_robot(robot) -> str:
@@ -84,7 +72,7 @@ def add_robot_parser(sub) -> None:
     p.add_argument("--spheres", help="sphere file (JSON or YAML; default: ROBOT.spheres.yml beside the URDF)")
     p.add_argument(
         "--joints",
-        type=_joint_values,
+        type=degrees_list("0,30,60,0,45,0"),
         help="draw this configuration: degrees (metres for prismatic joints), comma-separated",
     )
     p.add_argument("-o", "--output", help="PNG to write (default: NAME.png)")

@@ -27,15 +27,12 @@ _FAR = 1e3  # m: padding points sit this far away (never the nearest)
 
 @dataclass(frozen=True)
 class PointGrid:
-    """Static: grid dimensions; arrays: the first cell's corner, the cell size, and the points of each
-    cell (padded with far-away points) as [cells, K, 3]."""
+    """The first cell's corner, the cell size, and the points of each cell, padded with far-away points
+    to one count K per cell: [nx, ny, nz, K, 3] (the grid's sizes are the table's static shape)."""
 
-    dims: tuple[int, int, int]
-    per_cell: int
     corner: jax.Array  # [3]
     cell: jax.Array  # []
-    points: jax.Array  # [nx * ny * nz, K, 3]
-    n_points: int
+    points: jax.Array  # [nx, ny, nz, K, 3]
 
     @staticmethod
     def build(points, cell: float) -> PointGrid:
@@ -53,27 +50,23 @@ class PointGrid:
         order = np.argsort(flat, kind="stable")
         flat, pts_sorted = flat[order], pts[order]
         counts = np.bincount(flat, minlength=int(np.prod(dims)))
-        per_cell = int(counts.max())
-        table = np.full((int(np.prod(dims)), per_cell, 3), _FAR)
+        table = np.full((int(np.prod(dims)), int(counts.max()), 3), _FAR)
         slot = np.arange(len(flat)) - np.concatenate([[0], np.cumsum(counts)])[flat]
         table[flat, slot] = pts_sorted
-        return PointGrid(dims, per_cell, jnp.asarray(corner), jnp.asarray(float(cell)), jnp.asarray(table), len(points))
+        return PointGrid(jnp.asarray(corner), jnp.asarray(float(cell)), jnp.asarray(table.reshape(*dims, -1, 3)))
 
     def clearances(self, centers, radii):
         """[..., S]: distance from each centre [..., S, 3] to its nearest point, minus its radius."""
-        dims = jnp.array(self.dims)
+        dims = jnp.array(self.points.shape[:3])
         cell_idx = jnp.floor((centers - self.corner) / self.cell).astype(jnp.int32)  # [..., S, 3]
         offsets = jnp.array(np.stack(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij"), -1).reshape(27, 3))
-        neighbours = jnp.clip(cell_idx[..., None, :] + offsets, 0, dims - 1)  # [..., S, 27, 3]
-        flat = (neighbours[..., 0] * dims[1] + neighbours[..., 1]) * dims[2] + neighbours[..., 2]
-        pts = self.points[flat]  # [..., S, 27, K, 3]
+        n = jnp.clip(cell_idx[..., None, :] + offsets, 0, dims - 1)  # [..., S, 27, 3]
+        pts = self.points[n[..., 0], n[..., 1], n[..., 2]]  # [..., S, 27, K, 3]
         d = safe_norm(pts - centers[..., None, None, :])
         return jnp.minimum(jnp.min(d, axis=(-2, -1)), self.cell) - jnp.asarray(radii)
 
 
-jax.tree_util.register_dataclass(
-    PointGrid, data_fields=["corner", "cell", "points"], meta_fields=["dims", "per_cell", "n_points"]
-)
+jax.tree_util.register_dataclass(PointGrid, data_fields=["corner", "cell", "points"], meta_fields=[])
 
 
 def brute_clearances(points, centers, radii):
@@ -84,9 +77,8 @@ def brute_clearances(points, centers, radii):
 
 @dataclass(frozen=True)
 class DistanceField:
-    """Static: node counts; arrays: the first node, the spacing h, and the distance at every node."""
+    """The first node, the spacing h, and the distance at every node [nx, ny, nz]."""
 
-    dims: tuple[int, int, int]
     corner: jax.Array  # [3]
     spacing: jax.Array  # []
     values: jax.Array  # [nx, ny, nz] m
@@ -111,11 +103,11 @@ class DistanceField:
         axes = [corner[i] + spacing * np.arange(dims[i]) for i in range(3)]
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         values = cKDTree(pts).query(nodes)[0].reshape(dims)
-        return DistanceField(dims, jnp.asarray(corner), jnp.asarray(float(spacing)), jnp.asarray(values))
+        return DistanceField(jnp.asarray(corner), jnp.asarray(float(spacing)), jnp.asarray(values))
 
     def distances(self, x):
         """[...]: the interpolated distance at positions x [..., 3]."""
-        dims = jnp.array(self.dims)
+        dims = jnp.array(self.values.shape)
         u = (x - self.corner) / self.spacing
         inside = jnp.clip(u, 0.0, dims - 1.0)
         sq = jnp.sum(((u - inside) * self.spacing) ** 2, axis=-1)
@@ -135,4 +127,4 @@ class DistanceField:
         return self.distances(centers) - jnp.asarray(radii)
 
 
-jax.tree_util.register_dataclass(DistanceField, data_fields=["corner", "spacing", "values"], meta_fields=["dims"])
+jax.tree_util.register_dataclass(DistanceField, data_fields=["corner", "spacing", "values"], meta_fields=[])

@@ -24,22 +24,22 @@ DEFAULT_SAMPLES = 20_000
 DEFAULT_SEED = 0
 
 
-def link_pair_clearances(chain: Chain, model: SphereModel, q) -> tuple[list[tuple[str, str]], np.ndarray]:
-    """(link pairs, [B, pairs] smallest sphere clearance of each checked link pair) at configurations
-    q [B, dof], ignoring nothing but adjacent bodies."""
-    bare = dataclasses.replace(model, ignore=frozenset())
-    spheres = bind(bare, chain)
+def link_pair_clearances(chain: Chain, model: SphereModel):
+    """(link pairs, a jitted function: configurations q [B, dof] -> [B, pairs] the smallest sphere
+    clearance of each link pair), checking every pair but adjacent bodies (the model's own ignore list
+    is not applied: it is what this finds)."""
+    spheres = bind(dataclasses.replace(model, ignore=frozenset()), chain)
     names = spheres.link_names
     pair_links = [tuple(sorted((names[i], names[j]))) for i, j in spheres.self_pairs]
     keys = sorted(set(pair_links))
-    group = np.array([keys.index(p) for p in pair_links], dtype=np.int32)
+    group = jnp.asarray([keys.index(p) for p in pair_links], dtype=jnp.int32)
 
     @jax.jit
-    def per_link_pair(qq):
-        c = self_clearances(spheres, world_centers(spheres, link_transforms(chain, qq)))
-        return jax.vmap(lambda row: jax.ops.segment_min(row, jnp.asarray(group), num_segments=len(keys)))(c)
+    def per_link_pair(q):
+        c = self_clearances(spheres, world_centers(spheres, link_transforms(chain, q)))
+        return jax.vmap(lambda row: jax.ops.segment_min(row, group, num_segments=len(keys)))(c)
 
-    return keys, np.asarray(per_link_pair(jnp.asarray(q)))
+    return keys, per_link_pair
 
 
 def sampled_ignore_pairs(
@@ -48,15 +48,16 @@ def sampled_ignore_pairs(
     """{"at_rest": pairs overlapping at q = 0, "never": pairs that never overlap in `samples` uniform
     random configurations (seeded)}."""
     lo, hi = np.clip(chain.dof_lower, -np.pi, np.pi), np.clip(chain.dof_upper, -np.pi, np.pi)
-    keys, at_rest = link_pair_clearances(chain, model, np.zeros((1, chain.dof)))
+    keys, per_link_pair = link_pair_clearances(chain, model)
+    at_rest = np.asarray(per_link_pair(jnp.zeros((1, chain.dof))))[0]
     rng = np.random.default_rng(seed)
     worst = np.full(len(keys), np.inf)
     for start in range(0, samples, chunk):
         q = rng.uniform(lo, hi, size=(min(chunk, samples - start), chain.dof))
-        worst = np.minimum(worst, link_pair_clearances(chain, model, q)[1].min(axis=0))
+        worst = np.minimum(worst, np.asarray(per_link_pair(jnp.asarray(q))).min(axis=0))
     return {
-        "at_rest": {frozenset(k) for k, c in zip(keys, at_rest[0]) if c < 0},
-        "never": {frozenset(k) for k, c, r in zip(keys, worst, at_rest[0]) if c >= 0 and r >= 0},
+        "at_rest": {frozenset(k) for k, c in zip(keys, at_rest) if c < 0},
+        "never": {frozenset(k) for k, c, r in zip(keys, worst, at_rest) if c >= 0 and r >= 0},
     }
 
 

@@ -24,7 +24,6 @@ import jax.numpy as jnp
 import optax
 
 CONVERGED, MAX_ITERATIONS, NOT_FINITE = 0, 1, 2
-STATUS_NAMES = {CONVERGED: "converged", MAX_ITERATIONS: "iteration budget spent", NOT_FINITE: "not finite"}
 
 
 class SolverConfig(NamedTuple):
@@ -56,9 +55,8 @@ class Solution(NamedTuple):
 
 
 def violation_of(g, h):
-    worst_g = jnp.max(g, initial=0.0) if g.size else jnp.zeros((), g.dtype)
-    worst_h = jnp.max(jnp.abs(h), initial=0.0) if h.size else jnp.zeros((), h.dtype)
-    return jnp.maximum(jnp.maximum(worst_g, worst_h), 0.0)
+    """max(max g, max |h|, 0): zero when every constraint holds (empty ones included)."""
+    return jnp.maximum(jnp.max(g, initial=0.0), jnp.max(jnp.abs(h), initial=0.0))
 
 
 def solve(

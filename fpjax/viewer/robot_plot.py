@@ -46,6 +46,7 @@ def plot_robot(robot: Robot, path: str, q=None, title: str | None = None, sphere
     view (x-z) with link frames and the heights of the flange and the roller's centre."""
     q = np.zeros(robot.chain.dof) if q is None else np.asarray(q, dtype=np.float64)
     t = np.asarray(link_transforms(robot.chain, q))
+    centers = np.asarray(world_centers(robot.spheres, t))
     bodies = robot.chain.bodies
     fig = plt.figure(figsize=(12, 6.4))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
@@ -63,9 +64,8 @@ def plot_robot(robot: Robot, path: str, q=None, title: str | None = None, sphere
     origins = t[:, :3, 3]
     ax.plot(*origins.T, color="k", lw=1.5, marker="o", ms=3)
     if spheres:
-        c = np.asarray(world_centers(robot.spheres, t))
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 14), np.linspace(0, np.pi, 8))
-        for centre, radius, link in zip(c, robot.spheres.radii, robot.spheres.link):
+        for centre, radius, link in zip(centers, robot.spheres.radii, robot.spheres.link):
             colour = BODY_COLOURS[bodies[link] % len(BODY_COLOURS)]
             ax.plot_wireframe(
                 centre[0] + radius * np.cos(u) * np.sin(v),
@@ -88,9 +88,7 @@ def plot_robot(robot: Robot, path: str, q=None, title: str | None = None, sphere
     ax.set_title(f"{robot.name}: links and {len(robot.spheres.radii)} spheres")
 
     side = fig.add_subplot(1, 2, 2)
-    for centre, radius, link in zip(
-        np.asarray(world_centers(robot.spheres, t)), robot.spheres.radii, robot.spheres.link
-    ):
+    for centre, radius, link in zip(centers, robot.spheres.radii, robot.spheres.link):
         colour = BODY_COLOURS[bodies[link] % len(BODY_COLOURS)]
         side.add_patch(plt.Circle((centre[0], centre[2]), radius, fill=False, color=colour, lw=1.0))
     side.plot(origins[:, 0], origins[:, 2], color="k", marker="o", ms=3, lw=1.5)

@@ -9,6 +9,7 @@ BIN := $(VENV)/bin
 demo: $(VENV)/.installed-run
 	$(BIN)/fpjax info dome
 	$(BIN)/fpjax allocate dome --airs 2 -o runs/demo/dome.alloc.json
+	$(BIN)/fpjax plan runs/demo/dome.alloc.json -o runs/demo/dome.plan.json
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .

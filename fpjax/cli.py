@@ -131,6 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     from fpjax.allocation_cli import add_allocate_parser  # the stage's own options live with it
 
     add_allocate_parser(sub)
+    from fpjax.plan_cli import add_plan_parsers
+
+    add_plan_parsers(sub)
     from fpjax.robot_cli import add_robot_parser
 
     add_robot_parser(sub)

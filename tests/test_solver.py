@@ -67,4 +67,41 @@ def test_infeasible_problem_is_reported_not_hidden():
     )
     assert int(sol.status) == MAX_ITERATIONS
     assert float(sol.violation) == pytest.approx(0.25, abs=1e-3)  # the best compromise: x = 0.75
-    assert int(sol.outer_iterations) == 12
+    # The violation stops falling after the first outer iteration; the stall exit ends the start
+    # `stall_iterations` (4) iterations later instead of spending the whole budget of 12.
+    assert int(sol.outer_iterations) == 5
+
+
+def test_ik_to_fk_targets_succeeds_99_percent_with_multistart():
+    """Full roller pose (P^COM, approach, roller axis) of FK of 200 random configurations of the built-in
+    arm; starts: zero, then up to 15 random ones, in turn until one converges (what the planner does)."""
+    from fpjax.kinematics.fk import roller_frame
+    from fpjax.kinematics.robots import load_robot
+
+    robot = load_robot()
+    chain = robot.chain
+
+    def pose_error(q, T):
+        R = roller_frame(chain, q)
+        return jnp.concatenate([R[:3, 3] - T[:3, 3], R[:3, 2] - T[:3, 2], R[:3, 1] - T[:3, 1]])
+
+    config = SolverConfig(outer_iterations=30, inner_iterations=40, gradient_tolerance=1e-10, step_tolerance=1e-9)
+    ik = jax.jit(
+        lambda q0, T: solve(
+            lambda q, _: 0.0 * q[0], lambda q, _: jnp.zeros(0), pose_error, q0, robot.lower, robot.upper, T, config
+        )
+    )
+    rng = np.random.default_rng(0)
+    targets = np.asarray(jax.vmap(lambda q: roller_frame(chain, q))(rng.uniform(robot.lower, robot.upper, (200, 6))))
+    solved = 0
+    for i, T in enumerate(targets):
+        starts = np.random.default_rng(1000 + i)
+        for s in range(16):
+            q0 = np.zeros(6) if s == 0 else starts.uniform(robot.lower, robot.upper)
+            sol = ik(q0, T)
+            if float(sol.violation) <= 1e-8:
+                R = np.asarray(roller_frame(chain, sol.x))
+                assert np.abs(R[:3, 3] - T[:3, 3]).max() <= 1e-8  # the solution really reaches the target
+                solved += 1
+                break
+    assert solved / len(targets) >= 0.99

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -22,6 +21,7 @@ from fpjax.allocation.select import choose
 from fpjax.compile_timer import CompileTimer
 from fpjax.config import AIRSpec, Stage1Config
 from fpjax.instance import Instance
+from fpjax.progress import Progress
 
 
 def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operators:
@@ -94,33 +94,13 @@ class AllocationResult:
         }
 
 
-class _Progress:
-    """A one-line progress bar on stderr between chunks (nothing when disabled)."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.t0 = total, enabled, time.perf_counter()
-
-    def show(self, done: int) -> None:
-        if not self.enabled:
-            return
-        width = 30
-        filled = int(width * done / max(self.total, 1))
-        elapsed = time.perf_counter() - self.t0
-        sys.stderr.write(
-            f"\rgeneration {done:>6}/{self.total} [{'#' * filled}{'.' * (width - filled)}] {elapsed:6.1f} s"
-        )
-        if done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def run_nsga2(problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False):
     """Independent runs, one per seed, vmapped in one jitted call per chunk. Returns the final states
     (leading axis: runs), the recorded fronts ([runs, G, capacity, m] and mask, or None), and timings."""
     keys = jnp.stack([jax.random.key(s) for s in seeds])
     total = jnp.int32(config.generations)
     records, masks = [], []
-    bar = _Progress(config.generations, progress)
+    bar = Progress(config.generations, progress)
     done = 0
     t0 = time.perf_counter()
     static = config.compiled()

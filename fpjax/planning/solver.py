@@ -7,8 +7,10 @@ Outer loop (Powell-Hestenes-Rockafellar): minimise the augmented Lagrangian
 over the box, then lam_g <- max(0, lam_g + mu g), lam_h <- lam_h + mu h, and mu grows while the
 violation does not fall fast enough. Inner loop: L-BFGS with a zoom line search (optax), each step
 projected on the box (`optax.projections.projection_box`). Both loops have static budgets and exit
-early: the outer loop once the violation is below `tolerance` and the step below `step_tolerance`,
-the inner one once the projected gradient is small. Bounds that block the gradient are treated as
+early: the outer loop once the violation is below `tolerance` and the step below `step_tolerance`, or
+once the violation has not fallen by 10 % for `stall_iterations` outer iterations (a start stuck in an
+infeasible basin; multi-start callers move on to the next start), the inner one once the projected
+gradient is small. Bounds that block the gradient are treated as
 active (that component of the gradient is zeroed for L-BFGS), the usual cure for projected
 quasi-Newton steps that would otherwise stall on a bound. Everything is a pure function of arrays, so it
 vmaps over starts and jits once per problem shape.
@@ -38,6 +40,7 @@ class SolverConfig(NamedTuple):
     step_tolerance: float = 1e-10  # an outer step that moves x less than this ends the search
     gradient_tolerance: float = 1e-12  # the inner loop stops when the projected gradient is this small
     memory: int = 10  # L-BFGS history
+    stall_iterations: int = 4  # outer iterations without a 10 % fall of the violation that end a hopeless start
 
 
 DEFAULT_CONFIG = SolverConfig()
@@ -106,7 +109,12 @@ def solve(
             blocked = ((xx <= lower) & (grad > 0)) | ((xx >= upper) & (grad < 0))
             grad = jnp.where(blocked, 0.0, grad)
             updates, new_state = opt.update(grad, state, xx, value=value, grad=grad, value_fn=merit)
-            new = project(optax.apply_updates(xx, updates))
+            raw = optax.apply_updates(xx, updates)
+            new = project(raw)
+            # A step cut by the box makes L-BFGS's curvature pairs describe a step it did not take:
+            # restart its memory there (steepest descent again) rather than let it go astray.
+            clipped = jnp.any(new != raw)
+            new_state = jax.tree.map(lambda a, b: jnp.where(clipped, a, b), opt.init(new), new_state)
             keep = stationarity <= config.gradient_tolerance  # already stationary: do not move
             return k + 1, jnp.where(keep, xx, new), new_state, stationarity
 
@@ -115,12 +123,12 @@ def solve(
         return x, k
 
     def outer_cond(c):
-        k, _, _, _, _, viol, step, finite, _ = c
+        k, _, _, _, _, viol, step, finite, _, _, stalled = c
         done = (viol <= config.tolerance) & (step <= config.step_tolerance)
-        return (k < config.outer_iterations) & ~done & finite
+        return (k < config.outer_iterations) & ~done & finite & (stalled < config.stall_iterations)
 
     def outer_body(c):
-        k, x, lam_g, lam_h, mu, viol, _, _, inner_total = c
+        k, x, lam_g, lam_h, mu, viol, _, _, inner_total, best, stalled = c
         new, n_inner = inner(x, lam_g, lam_h, mu)
         g, h = inequality(new, params), equality(new, params)
         new_viol = violation_of(g, h)
@@ -129,7 +137,10 @@ def solve(
         mu = jnp.where(new_viol > 0.25 * viol, jnp.minimum(mu * config.penalty_growth, config.penalty_max), mu)
         finite = jnp.all(jnp.isfinite(new)) & jnp.isfinite(new_viol)
         step = jnp.max(jnp.abs(new - x))
-        return k + 1, new, lam_g, lam_h, mu, new_viol, step, finite, inner_total + n_inner
+        progress = (new_viol < 0.9 * best) | (new_viol <= config.tolerance)
+        stalled = jnp.where(progress, 0, stalled + 1)
+        best = jnp.minimum(best, new_viol)
+        return k + 1, new, lam_g, lam_h, mu, new_viol, step, finite, inner_total + n_inner, best, stalled
 
     init = (
         jnp.int32(0),
@@ -141,8 +152,10 @@ def solve(
         jnp.asarray(jnp.inf, x0.dtype),
         jnp.asarray(True),
         jnp.int32(0),
+        violation_of(g0, h0),
+        jnp.int32(0),
     )
-    k, x, _, _, _, viol, step, finite, inner_total = jax.lax.while_loop(outer_cond, outer_body, init)
+    k, x, _, _, _, viol, step, finite, inner_total, _, _ = jax.lax.while_loop(outer_cond, outer_body, init)
     g, h = inequality(x, params), equality(x, params)
     status = jnp.where(
         ~finite,

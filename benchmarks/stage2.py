@@ -1,0 +1,177 @@
+"""Stage 2 on the dome with 2 mobile AIRs: the whole plan's wall time and compile time, and the per-step
+solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP (the fmincon analogue) on the
+same per-step problems, same starts, same jitted functions and Jacobians for SLSQP.
+
+    python benchmarks/stage2.py [--allocation ALLOC.json] [--steps 100]
+
+Without --allocation, Stage 1 runs first (population 200, 500 generations, seed 0: what `fpjax allocate
+dome --airs 2` does) and its chosen solution is planned.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.optimize import minimize
+
+import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.kinematics.robots import load_robot
+from fpjax.parts import open_part
+from fpjax.planning.planner import Planner, plan_data
+from fpjax.planning.problem import N_BASE, N_JOINTS
+from fpjax.planning.steps import FEASIBLE
+from fpjax.planning.validate import validate_plan
+
+
+def chosen_sequences(part, allocation: str | None):
+    if allocation:
+        from fpjax.allocation_file import load_allocation
+
+        alloc = load_allocation(allocation, part.instance)
+        return alloc["airs"], alloc["solutions"][alloc["chosen"]]["sequences"]
+    from fpjax.allocation.run import allocate
+    from fpjax.config import identical_airs
+
+    airs = identical_airs(2, transition_time=part.default_transition_time)
+    result = allocate(part.instance, airs)
+    return airs, result.solutions[result.chosen].sequences
+
+
+def step_problems(planner: Planner, result, count: int):
+    """(x0, lower, upper, params) of `count` later-waypoint steps of the plan, started from the previous pose."""
+    s, inst = planner.solver, planner.instance
+    out = []
+    for t in range(1, len(result.waypoint_of)):
+        for i, v in enumerate(result.waypoint_of[t]):
+            if v is None or v[1] == 0:
+                continue
+            k, m = v
+            w, n, d = planner.path_arrays(k)
+            x_prev = np.concatenate([result.bases[t - 1, i], result.joints[t - 1, i], [1.0]])
+            others = [
+                np.asarray(
+                    s.centers(
+                        jnp.asarray(np.concatenate([result.bases[t, j], result.joints[t, j], [0.0]])), result.base_z[j]
+                    )
+                )
+                for j in range(len(result.base_z))
+                if j != i
+            ]
+            params = s.params(
+                w[m],
+                n[m],
+                d[m],
+                x_prev[N_BASE : N_BASE + N_JOINTS],
+                x_prev[:N_BASE],
+                result.base_z[i],
+                np.concatenate(others),
+            )
+            lower, upper = planner.problem.bounds(x_prev[:N_BASE], base_free=False)
+            out.append((x_prev, lower, upper, params))
+    rng = np.random.default_rng(0)
+    pick = np.sort(rng.choice(len(out), size=min(count, len(out)), replace=False))
+    del inst
+    return [out[p] for p in pick]
+
+
+def slsqp_solver(planner: Planner):
+    p = planner.problem
+    g, h = jax.jit(p.inequality), jax.jit(p.equality)
+    jg, jh = jax.jit(jax.jacfwd(p.inequality)), jax.jit(jax.jacfwd(p.equality))
+
+    def run(x0, lower, upper, params):
+        cons = [
+            {"type": "ineq", "fun": lambda x: -np.asarray(g(x, params)), "jac": lambda x: -np.asarray(jg(x, params))},
+            {"type": "eq", "fun": lambda x: np.asarray(h(x, params)), "jac": lambda x: np.asarray(jh(x, params))},
+        ]
+        grad = np.zeros(len(x0))
+        grad[-1] = 1.0
+        res = minimize(
+            lambda x: x[-1],
+            np.clip(x0, lower, upper),
+            jac=lambda x: grad,
+            method="SLSQP",
+            bounds=list(zip(lower, upper)),
+            constraints=cons,
+            options={"maxiter": 200, "ftol": 1e-12},
+        )
+        viol = max(float(np.max(g(res.x, params), initial=0.0)), float(np.max(np.abs(h(res.x, params)))))
+        return res.x, viol
+
+    return run
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--allocation")
+    ap.add_argument("--steps", type=int, default=100, help="per-step problems compared with SLSQP (100)")
+    args = ap.parse_args(argv)
+    part = open_part("dome")
+    airs, sequences = chosen_sequences(part, args.allocation)
+    robot = load_robot()
+    t0 = time.perf_counter()
+    planner = Planner(part.instance, part.mesh, robot)
+    t_scene = time.perf_counter() - t0
+    first = planner.plan(airs, sequences)
+    second = planner.plan(airs, sequences)  # the same plan again: compiled
+    report = validate_plan(plan_data(second, planner, airs, "dome", None, "benchmark"), part)
+    n_steps = len(second.waypoint_of)
+    print(
+        f"dome, 2 mobile AIRs: {n_steps} steps, {second.placements} base placements, {len(second.failures)} unreached waypoints"
+    )
+    print(f"scene (sampled part, distance field): {t_scene:.1f} s")
+    print(
+        f"whole plan, first run: {first.seconds['total']:.1f} s; compiled: {second.seconds['total']:.1f} s "
+        f"(so about {first.seconds['total'] - second.seconds['total']:.1f} s of compiling)"
+    )
+    print(
+        f"validator: feasible {report['feasible']}, worst position error {report['worst']['position_error']:.2e} m, "
+        f"closest AIRs {report['worst']['air_clearance']:.3f} m"
+    )
+
+    problems = step_problems(planner, second, args.steps)
+    ours, theirs = [], []
+    ok_ours = ok_theirs = 0
+    objective_gap = []
+    run_slsqp = slsqp_solver(planner)
+    x, lo, hi, prm = problems[0]
+    planner.solver.solve_step(jnp.asarray(x), lo, hi, prm)  # compiled already; warm the dispatch
+    run_slsqp(x, lo, hi, prm)
+    for x0, lower, upper, params in problems:
+        t = time.perf_counter()
+        sol = planner.solver.solve_step(jnp.asarray(x0), lower, upper, params)
+        jax.block_until_ready(sol)
+        ours.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        xs, viol = run_slsqp(x0, lower, upper, params)
+        theirs.append(time.perf_counter() - t)
+        a_ok, b_ok = float(sol.violation) <= FEASIBLE, viol <= FEASIBLE
+        ok_ours += a_ok
+        ok_theirs += b_ok
+        if a_ok and b_ok:
+            objective_gap.append(float(sol.x[-1]) - float(xs[-1]))
+    ours, theirs = np.array(ours), np.array(theirs)
+    print(f"per-step solve, {len(problems)} later-waypoint steps from the previous pose:")
+    print(
+        f"  fpjax (jitted AL + L-BFGS):   median {1e3 * np.median(ours):7.2f} ms, mean {1e3 * ours.mean():7.2f} ms, feasible {ok_ours}/{len(problems)}"
+    )
+    print(
+        f"  scipy SLSQP (jax Jacobians): median {1e3 * np.median(theirs):7.2f} ms, mean {1e3 * theirs.mean():7.2f} ms, feasible {ok_theirs}/{len(problems)}"
+    )
+    print(
+        f"  ratio (SLSQP / fpjax): median {np.median(theirs) / np.median(ours):.1f}x, mean {theirs.mean() / ours.mean():.1f}x"
+    )
+    if objective_gap:
+        gap = np.array(objective_gap)
+        print(
+            f"  objective (Eq. 13) fpjax - SLSQP where both feasible: median {np.median(gap):.2e}, max {gap.max():.2e} rad"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

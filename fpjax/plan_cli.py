@@ -1,0 +1,144 @@
+"""`fpjax plan` (Stage 2 from an allocation file) and `fpjax validate` (the plan validator)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from fpjax.cli_args import whole_number
+from fpjax.errors import InputError
+
+
+def add_plan_parsers(sub) -> None:
+    p = sub.add_parser("plan", help="Stage 2: joint angles and base poses for every step of an allocation")
+    p.add_argument("allocation", metavar="ALLOC.json")
+    p.add_argument(
+        "--instance", help="the part (dome, curved or an instance file): default, the one the allocation names"
+    )
+    p.add_argument(
+        "--solution", type=whole_number(0), default=None, help="index into the front (default: the chosen one)"
+    )
+    p.add_argument("--robot", default="fpjax-6dof", help="built-in robot or URDF file (fpjax-6dof)")
+    p.add_argument("--spheres", help="sphere model of a URDF robot (default: NAME.spheres.yml beside it)")
+    p.add_argument("--seed", type=whole_number(0), default=0, help="seed of the base search (0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("-o", "--output", required=True, help="plan file to write (JSON)")
+    p.set_defaults(run=cmd_plan)
+
+    v = sub.add_parser("validate", help="recompute every Stage 2 constraint of a plan; exit 1 on any violation")
+    v.add_argument("plan", metavar="PLAN.json")
+    v.add_argument("--instance", help="the part, when not the one the plan names")
+    v.add_argument("--all", action="store_true", help="list every violation (default: the first 20)")
+    v.set_defaults(run=cmd_validate)
+
+
+def open_named_part(name: str, instance_file: str | None, beside: str, override: str | None):
+    """The part a result file names: a built-in, or its instance file relative to the result's folder."""
+    from fpjax.parts import open_part
+
+    if override:
+        return open_part(override)
+    if instance_file:
+        path = Path(instance_file)
+        return open_part(str(path if path.is_absolute() else Path(beside).resolve().parent / path))
+    try:
+        return open_part(name)
+    except InputError:
+        raise InputError(
+            beside, "instance", "not a built-in part and no instance_file: give --instance", name
+        ) from None
+
+
+def report_lines(report: dict, limit: int | None = 20) -> list[str]:
+    w = report["worst"]
+    lines = ["worst values (bound):"]
+    bounds = report.get("bounds", {})
+    for name in sorted(w):
+        lines.append(f"  {name:26s} {w[name]: .6g}" + (f"  ({bounds[name]:g})" if name in bounds else ""))
+    bad = report["violations"]
+    if bad:
+        lines.append(f"{len(bad)} violation{'s' if len(bad) > 1 else ''}:")
+        for row in bad[: limit or len(bad)]:
+            at = f" at {row['waypoint']}" if "waypoint" in row else ""
+            lines.append(
+                f"  step {row['step']} AIR {row['air']}{at}: {row['constraint']} = {row['value']:.6g} (bound {row['bound']:g})"
+            )
+        if limit and len(bad) > limit:
+            lines.append(f"  ... and {len(bad) - limit} more (--all lists them)")
+    for u in report.get("unreached", []):
+        lines.append(f"unreached: AIR {u['air']} tool-path {u['toolpath']} waypoint {u['waypoint']} (step {u['step']})")
+    lines.append("feasible: every constraint holds" if report["feasible"] else "NOT feasible")
+    return lines
+
+
+def cmd_plan(args) -> int:
+    import fpjax.kinematics  # noqa: F401  (float64)
+    from fpjax.allocation_file import parse_allocation
+    from fpjax.files import read_json
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.plan_file import save_plan
+    from fpjax.planning.planner import Planner, plan_data
+    from fpjax.planning.validate import validate_plan
+    from fpjax.progress import Progress
+
+    data = read_json(args.allocation)
+    if not isinstance(data, dict):
+        raise InputError(args.allocation, None, "expected a JSON object")
+    part = open_named_part(str(data.get("instance")), data.get("instance_file"), args.allocation, args.instance)
+    alloc = parse_allocation(data, args.allocation, part.instance)
+    k = alloc["chosen"] if args.solution is None else args.solution
+    if k >= len(alloc["solutions"]):
+        raise InputError(args.allocation, "solutions", f"--solution {k}: the front has {len(alloc['solutions'])}")
+    if part.instance.normals is None:
+        raise InputError(str(args.instance or data.get("instance")), "normals", "Stage 2 needs surface normals")
+    robot = load_robot(args.robot, args.spheres)
+    t0 = time.perf_counter()
+    planner = Planner(part.instance, part.mesh, robot)
+    scene_seconds = time.perf_counter() - t0
+    bar = Progress(part.instance.n_paths, not args.quiet and sys.stderr.isatty(), label="tool-path")
+    result = planner.plan(alloc["airs"], alloc["solutions"][k]["sequences"], seed=args.seed, progress=bar.show)
+    result.seconds["scene"] = scene_seconds
+    ref_file = None
+    if data.get("instance_file") and not args.instance:
+        ref_file = _relative(Path(args.allocation).resolve().parent / data["instance_file"], args.output)
+    elif args.instance and args.instance not in ("dome", "curved"):
+        ref_file = _relative(Path(args.instance).resolve(), args.output)
+    plan = plan_data(
+        result, planner, alloc["airs"], str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}"
+    )
+    t1 = time.perf_counter()
+    report = validate_plan(plan, part)
+    report["unreached"] = [dict(f) for f in result.failures]
+    report["feasible"] = report["feasible"] and not report["unreached"]
+    plan.report = report  # no timings in the file: the same seed writes the same file
+    save_plan(plan, args.output)
+    print(
+        f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
+        f"{len(plan.times)} steps, {result.base_moves} base moves; planned in {t1 - t0:.1f} s "
+        f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
+        f"{result.seconds['steps']:.1f} s; the first run of a session includes compiling), validated in "
+        f"{time.perf_counter() - t1:.1f} s"
+    )
+    print("\n".join(report_lines(report)))
+    print(f"wrote {args.output}")
+    return 0 if report["feasible"] else 1
+
+
+def cmd_validate(args) -> int:
+    import fpjax.kinematics  # noqa: F401  (float64)
+    from fpjax.plan_file import load_plan
+    from fpjax.planning.validate import validate_plan
+
+    plan = load_plan(args.plan)
+    part = open_named_part(plan.instance, plan.instance_file, args.plan, args.instance)
+    report = validate_plan(plan, part)
+    print(f"{args.plan}: {len(plan.times)} steps, {len(plan.airs)} AIRs")
+    print("\n".join(report_lines(report, None if args.all else 20)))
+    return 0 if report["feasible"] else 1
+
+
+def _relative(path: Path, output: str) -> str:
+    import os
+
+    return os.path.relpath(Path(path).resolve(), Path(output).resolve().parent)

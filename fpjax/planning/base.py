@@ -1,0 +1,256 @@
+"""Where a mobile AIR's base stands for a tool-path, and its pose at the first waypoint (MODEL.md, [14]).
+
+Order of candidates, first success wins:
+1. the previous base pose (no base motion), from the previous joints and from the reaching guesses;
+2. a global search with evosax's CMA-ES over base pose and joints (fitness: the base motion of Eq. 14
+   plus a large penalty on the squared constraint violations at the first waypoint), started at the
+   previous base and, as a second run, at a base straight out from the waypoint; its best few
+   distinct candidates are polished by the solver (base motion first, then joint motion with the base
+   pinned).
+3. a ring of bases around the tool-path (`ring_guesses`), nearest the previous base first, with the
+   reach rows and placing margins below, then without them.
+A candidate succeeds when the whole tool-path is reachable from it: `solve_path` plans every waypoint
+with the base pinned, against the other AIRs' present poses. A fixed base has only candidate 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from evosax.algorithms import CMA_ES
+
+from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem
+from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
+
+REACH_GUESS = (0.0, 0.2, 1.5, 0.0, 0.1, 0.0)  # rad: the arm bent over, roller pointing down, ahead of the base
+STAND_OFF = 0.9  # m: base centre to waypoint, in x y, of the guess straight out from the waypoint
+SEARCH_POPULATION = 48
+SEARCH_GENERATIONS = 40
+SEARCH_STD = 0.3
+PENALTY = 1e3
+CANDIDATES = 3  # polished per search run
+PATHS_PER_BASE = 4  # first-waypoint solutions of one base whose whole tool-path is tried
+
+
+@dataclass(frozen=True)
+class Placement:
+    x: np.ndarray  # [10] the first waypoint's solution
+    path: object  # Solution [M] of the whole tool-path from that base (None when none was found)
+    found: bool
+    candidates_tried: int
+
+
+def _wrap(a):
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+LEAN_DEG = 40.0  # the second family of reaching guesses leans the roller this far from -n towards -z
+
+
+def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) -> list[np.ndarray]:
+    """Starting joints: the previous ones, then reaching poses from planar inverse kinematics of the arm
+    (joint 1 turned to the wrist; shoulder, elbow and wrist bends in that vertical plane putting the wrist
+    where the roller needs it, approaching along -n or leant `LEAN_DEG` towards the vertical; elbow
+    forward and back), each with the roller's axis in four directions (the orientation constraints pick
+    one), then the fixed reaching pose."""
+    shoulder0, a, b = problem.arm_segments
+    tool = problem.arm_lengths[3]
+    c, s = np.cos(base[2]), np.sin(base[2])
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    shoulder = np.array([base[0], base[1], base_z]) + rot @ shoulder0
+    normal = np.asarray(normal, float)
+    centre = np.asarray(waypoint) + (problem.robot.roller_radius - 0.5 * sum(problem.limits.deformation)) * normal
+    lower, upper = problem.robot.lower, problem.robot.upper
+    out = [np.asarray(q_prev, float)]
+    bearing = 0.0
+    for lean in (0.0, np.radians(LEAN_DEG)):
+        side = np.cross(normal, [0.0, 0.0, 1.0])
+        if lean and np.linalg.norm(side) < 1e-6:
+            continue  # a vertical normal: leaning changes nothing
+        approach = -normal
+        if lean:  # rotate -n towards -z by `lean`, in the plane of n and z
+            k = side / np.linalg.norm(side)
+            approach = (
+                approach * np.cos(lean) + np.cross(k, approach) * np.sin(lean) + k * (k @ approach) * (1 - np.cos(lean))
+            )
+            if approach[2] > -normal[2]:  # turned the wrong way: towards the horizontal
+                approach = (
+                    -normal * np.cos(lean)
+                    - np.cross(k, -normal) * np.sin(lean)
+                    + k * (k @ -normal) * (1 - np.cos(lean))
+                )
+        wrist = centre - tool * approach
+        bearing = _wrap(np.arctan2(wrist[1] - shoulder[1], wrist[0] - shoulder[0]) - base[2])
+        heading = np.array([np.cos(base[2] + bearing), np.sin(base[2] + bearing)])
+        rho, dz = float(heading @ (wrist[:2] - shoulder[:2])), float(wrist[2] - shoulder[2])
+        d = np.clip(np.hypot(rho, dz), abs(a - b) + 1e-6, a + b - 1e-6)
+        tool_tilt = np.arctan2(float(heading @ approach[:2]), float(approach[2]))  # from +z, forward positive
+        for elbow in (1.0, -1.0):
+            q3 = elbow * np.arccos(np.clip((d * d - a * a - b * b) / (2 * a * b), -1.0, 1.0))
+            q2 = np.arctan2(rho, dz) - np.arctan2(b * np.sin(q3), a + b * np.cos(q3))
+            q5 = _wrap(tool_tilt - q2 - q3)
+            for q6 in (0.0, np.pi / 2, -np.pi / 2, np.pi):
+                out.append(np.clip(np.array([bearing, q2, q3, 0.0, q5, q6]), lower, upper))
+    q = np.array(REACH_GUESS)
+    q[0] = bearing
+    out.append(q)
+    return out
+
+
+def base_guess(scene_center, waypoint) -> np.ndarray:
+    """A base straight out from the part's centre through the waypoint, STAND_OFF away, facing it."""
+    u = np.asarray(waypoint[:2]) - scene_center
+    u = u / max(np.linalg.norm(u), 1e-9)
+    xy = np.asarray(waypoint[:2]) + STAND_OFF * u
+    return np.array([xy[0], xy[1], np.arctan2(-u[1], -u[0])])
+
+
+def ring_guesses(scene_center, point) -> list[np.ndarray]:
+    """Bases facing `point` from bearings up to 60 degrees either side of straight out, at 0.8 to 1.2 times
+    the stand-off."""
+    u = np.asarray(point[:2]) - scene_center
+    angle = np.arctan2(u[1], u[0])
+    out = []
+    for turn in np.radians([0.0, 30.0, -30.0, 60.0, -60.0]):
+        for scale in (1.0, 0.8, 1.2):
+            a = angle + turn
+            xy = np.asarray(point[:2]) + scale * STAND_OFF * np.array([np.cos(a), np.sin(a)])
+            out.append(np.array([xy[0], xy[1], a + np.pi]))
+    return out
+
+
+def _search(problem: StepProblem, key, mean, lower, upper, params):
+    """CMA-ES over z = [base, joints] (the epigraph variable fixed at 0): [P, 9] final population and fitness."""
+    es = CMA_ES(population_size=SEARCH_POPULATION, solution=jnp.zeros(N_BASE + N_JOINTS))
+    es_params = es.default_params.replace(std_init=SEARCH_STD)
+    lo, hi = lower[:-1], upper[:-1]
+    scale = jnp.where(hi > lo, hi - lo, 1.0)
+
+    def fitness(z):
+        x = jnp.concatenate([z, jnp.zeros(1)])
+        g = problem.inequality(x, params)[2 * N_JOINTS + 2 :]  # the constraints proper, not the epigraph rows
+        h = problem.equality(x, params)
+        dxy = jnp.linalg.norm(z[:2] - params.base_prev[:2])
+        dyaw = jnp.abs(jnp.arctan2(jnp.sin(z[2] - params.base_prev[2]), jnp.cos(z[2] - params.base_prev[2])))
+        return jnp.maximum(dxy, dyaw) + PENALTY * (jnp.sum(jnp.maximum(g, 0.0) ** 2) + jnp.sum(h**2))
+
+    def to_box(u):  # the search runs in unit-scaled coordinates, mapped into the box
+        return jnp.clip(mean + u * scale, lo, hi)
+
+    def generation(state, key):
+        k1, k2 = jax.random.split(key)
+        u, state = es.ask(k1, state, es_params)
+        z = jax.vmap(to_box)(u)
+        fit = jax.vmap(fitness)(z)
+        state, _ = es.tell(k2, u, fit, state, es_params)
+        return state, None
+
+    k0, k1, k2 = jax.random.split(key, 3)
+    state = es.init(k0, jnp.zeros(N_BASE + N_JOINTS), es_params)
+    state, _ = jax.lax.scan(generation, state, jax.random.split(k1, SEARCH_GENERATIONS))
+    u, _ = es.ask(k2, state, es_params)
+    u = jnp.concatenate([state.best_solution[None], state.mean[None], u])
+    z = jax.vmap(to_box)(u)
+    return z, jax.vmap(fitness)(z)
+
+
+class BasePlacer:
+    def __init__(self, solver: StepSolver, seed: int = 0):
+        self.solver = solver
+        self.problem = solver.problem
+        self.search = jax.jit(partial(_search, self.problem))
+        self.key = jax.random.key(seed)
+        self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
+
+    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr):
+        """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
+        waypoint is tried inside the placing margins first, then within the full joint limits."""
+        s = self.solver
+        full_lower, full_upper = self.problem.bounds(base, base_free=False)
+        params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
+        guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], x[N_BASE : N_BASE + N_JOINTS])
+        starts = [np.concatenate([base, q, [1.0]]) for q in guesses]
+        paths_checked = 0
+        tried = 0
+        for placing in (True, False):
+            lower, upper = self.problem.bounds(base, base_free=False, placing=placing)
+            for x0 in starts:
+                tried += 1
+                sol = s.solve_step(jnp.asarray(x0), lower, upper, params)
+                if not feasible(sol):
+                    continue
+                path = s.solve_path(
+                    sol.x, full_lower, full_upper, params._replace(q_prev=jnp.asarray(q_prev)), wp, nm, dr
+                )
+                if float(jnp.max(path.violation)) <= FEASIBLE:
+                    return path, tried
+                paths_checked += 1
+                if paths_checked == PATHS_PER_BASE:
+                    return None, tried
+        return None, tried
+
+    def place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
+        """The tool-path with waypoints, normals and laying directions wp, nm, dr [M, 3]."""
+        base_prev = np.asarray(base_prev, float)
+        x_prev = np.concatenate([base_prev, q_prev, [1.0]])
+        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr)
+        if path is not None or not mobile:
+            return self._result(path, x_prev, tried)
+        s = self.solver
+        lower, upper = self.problem.bounds(base_prev, base_free=True)
+        params = s.params(
+            wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others, w_joint=0.0, w_base=1.0, reach=(wp, nm)
+        )
+        guess = base_guess(self.center, wp.mean(axis=0))
+        for mean_base in (base_prev, guess):
+            self.key, key = jax.random.split(self.key)
+            q_mean = arm_guesses(self.problem, mean_base, base_z, wp[0], nm[0], q_prev)[1]
+            z, fit = self.search(key, jnp.asarray(np.concatenate([mean_base, q_mean])), lower, upper, params)
+            z, fit = np.asarray(z), np.asarray(fit)
+            for i in np.argsort(fit)[:CANDIDATES]:
+                sol = s.solve_step(jnp.asarray(np.concatenate([z[i], [1.0]])), lower, upper, params)
+                tried += 1
+                if not feasible(sol):
+                    continue
+                x = np.asarray(sol.x)
+                for cand in (x, self._recentred(x)):
+                    path, n = self._path_from(cand, cand[:N_BASE], base_z, q_prev, others, wp, nm, dr)
+                    tried += n
+                    if path is not None:
+                        return self._result(path, cand, tried)
+        # Last resort: a ring of bases around the tool-path, nearest to the previous base first; then the
+        # ring again without the reach rows and the placing margins (they are heuristics, and can be wrong).
+        ring = ring_guesses(self.center, wp.mean(axis=0))
+        ring = sorted(ring, key=lambda b: np.linalg.norm(b[:2] - base_prev[:2]))
+        loose_lower, loose_upper = self.problem.bounds(base_prev, base_free=True, placing=False)
+        loose = params._replace(w_reach=jnp.asarray(0.0))
+        for lo, hi, prm in ((lower, upper, params), (loose_lower, loose_upper, loose)):
+            for b in ring:
+                for q in arm_guesses(self.problem, b, base_z, wp[0], nm[0], q_prev)[1:2]:
+                    sol = s.solve_step(jnp.asarray(np.concatenate([b, q, [1.0]])), lo, hi, prm)
+                    tried += 1
+                    if not feasible(sol):
+                        continue
+                    x = np.asarray(sol.x)
+                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr)
+                    tried += n
+                    if path is not None:
+                        return self._result(path, x, tried)
+        return self._result(None, x_prev, tried)
+
+    def _recentred(self, x):
+        """The same roller pose with joint 1's turn moved into the base's yaw (joint 1 turns about the base's
+        own vertical axis on arms like ours): joint 1 back at mid-range for the rest of the tool-path."""
+        y = np.array(x)
+        y[2], y[N_BASE] = y[2] + y[N_BASE], 0.0
+        return y
+
+    @staticmethod
+    def _result(path, x, tried) -> Placement:
+        if path is None:
+            return Placement(np.asarray(x), None, False, tried)
+        return Placement(np.asarray(path.x[0]), path, True, tried)

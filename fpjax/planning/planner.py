@@ -1,0 +1,217 @@
+"""Stage 2: plan every step of an allocation (MODEL.md): joints of every AIR, and base poses per tool-path.
+
+At each step the active AIRs, in AIR order, execute their waypoint against the others' poses at that
+step (the AIRs solved before them at this step already at their new poses, so every pair is checked
+once with both final poses); the others hold their latest pose. Before its first tool-path an AIR holds
+the pose of that tool-path's first waypoint (placed up front, AIR by AIR).
+At a first waypoint `BasePlacer` picks the base and plans the whole tool-path from it; at the later
+waypoints that plan is kept when it is still clear of the other AIRs as they stand at the step, and
+re-solved (warm-started from it, then from the previous pose and the reaching guesses) when not.
+A waypoint no start reaches is recorded as a failure (the best pose found is kept, the validator names
+its violations), and planning goes on.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.config import AIRSpec
+from fpjax.instance import Instance
+from fpjax.kinematics.robots import Robot
+from fpjax.kinematics.roller import laying_directions
+from fpjax.planning.base import BasePlacer, arm_guesses, base_guess
+from fpjax.planning.problem import DEFAULT_LIMITS, N_BASE, N_JOINTS, Limits, StepProblem
+from fpjax.planning.scene import Scene, build_scene
+from fpjax.planning.solver import violation_of
+from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
+from fpjax.planning.timeline import Timeline, build_timeline
+
+
+@dataclass
+class PlanResult:
+    timeline: Timeline
+    bases: np.ndarray  # [T, n, 3] base pose of every AIR at every step
+    joints: np.ndarray  # [T, n, 6]
+    waypoint_of: list[list[tuple[int, int] | None]]  # [T][n]: (tool-path, m) of active AIRs
+    base_z: np.ndarray  # [n]
+    failures: list[dict] = field(default_factory=list)  # unreached waypoints: step, air, toolpath, waypoint
+    seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps, total
+    placements: int = 0  # tool-paths whose base was placed (first waypoints)
+
+    @property
+    def base_moves(self) -> int:
+        """Steps at which some AIR's base pose changed."""
+        return int(np.sum(np.any(np.abs(np.diff(self.bases, axis=0)) > 1e-12, axis=(1, 2))))
+
+    def waypoint_labels(self, instance: Instance) -> list[list[str | None]]:
+        return [[None if v is None else f"{instance.ids[v[0]]}/{v[1]}" for v in row] for row in self.waypoint_of]
+
+
+def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, instance_file, allocation_ref: str):
+    """The plan as the file holds it (fpjax.plan_file.PlanData)."""
+    from fpjax.plan_file import PlanData
+
+    T = len(result.waypoint_of)
+    return PlanData(
+        instance_ref,
+        instance_file,
+        allocation_ref,
+        tuple(airs),
+        planner.robot,
+        tuple(planner.problem.limits.deformation),
+        result.base_z,
+        result.timeline.times[:T],
+        result.bases,
+        result.joints,
+        result.waypoint_labels(planner.instance),
+        None,
+    )
+
+
+def _reach(robot: Robot) -> float:
+    """Base top to the roller's centre with every joint at zero (the arm's length)."""
+    from fpjax.kinematics.fk import roller_frame
+
+    return float(np.linalg.norm(np.asarray(roller_frame(robot.chain, np.zeros(robot.chain.dof))[:3, 3])))
+
+
+class Planner:
+    """Compiled once per robot and scene; `plan` runs any allocation of that instance."""
+
+    def __init__(
+        self, instance: Instance, mesh, robot: Robot, limits: Limits = DEFAULT_LIMITS, scene: Scene | None = None
+    ):
+        self.instance, self.robot = instance, robot
+        self.scene = scene or build_scene(instance, mesh, reach=_reach(robot))
+        self.problem = StepProblem(robot, self.scene, limits)
+        self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1])
+        p = self.problem
+        self._violation = jax.jit(lambda x, prm: violation_of(p.inequality(x, prm), p.equality(x, prm)))
+        self._directions = {}
+
+    def path_arrays(self, k: int):
+        """Waypoints, normals and laying directions [M_k, 3] of tool-path k."""
+        if k not in self._directions:
+            inst = self.instance
+            m = int(inst.waypoint_mask[k].sum())
+            w, n = inst.waypoints[k, :m], inst.normals[k, :m]
+            self._directions[k] = (w, n, laying_directions(w, n))
+        return self._directions[k]
+
+    def plan(
+        self,
+        airs: tuple[AIRSpec, ...],
+        sequences: list[list[str]],
+        seed: int = 0,
+        progress=None,
+        max_steps: int | None = None,
+    ) -> PlanResult:
+        """Every step (or the first `max_steps`); `progress(tool-paths finished)` is called after each step."""
+        t0 = time.perf_counter()
+        inst, robot, s = self.instance, self.robot, self.solver
+        placer = BasePlacer(s, seed)
+        tl = build_timeline(inst, airs, sequences)
+        n = len(airs)
+        base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
+        x = np.zeros((n, N_BASE + N_JOINTS + 1))
+        centers = np.full((n, robot.spheres.radii.shape[0], 3), 1e3)  # absent AIRs are far away
+        path_plan: dict[int, np.ndarray] = {}  # air -> [M, 10] planned solutions of its present tool-path
+        failures = []
+
+        def others(i):
+            return np.concatenate([centers[j] for j in range(n) if j != i], axis=0) if n > 1 else None
+
+        def set_pose(i, xi):
+            x[i] = xi
+            centers[i] = np.asarray(s.centers(jnp.asarray(xi), base_z[i]))
+
+        def place(i, k, base_prev, q_prev):
+            w, nm, d = self.path_arrays(k)
+            got = placer.place(base_prev, q_prev, base_z[i], airs[i].mobile, others(i), w, nm, d)
+            if got.path is not None:
+                path_plan[i] = np.asarray(got.path.x)
+            else:
+                path_plan.pop(i, None)
+            return got
+
+        # Start poses: each AIR at its first tool-path's first waypoint.
+        for i, seq in enumerate(tl.sequences):
+            if not seq:  # an AIR with nothing to lay stands upright, parked 1 m beyond the workspace
+                parked = (
+                    [self.scene.workspace[0, 1] + 1.0 + i, 0.0, 0.0]
+                    if airs[i].mobile
+                    else [*airs[i].position[:2], airs[i].yaw]
+                )
+                set_pose(i, np.concatenate([parked, np.zeros(N_JOINTS), [0.0]]))
+                continue
+            w0 = self.path_arrays(seq[0])[0][0]
+            base = (
+                np.array([*airs[i].position[:2], airs[i].yaw]) if not airs[i].mobile else base_guess(placer.center, w0)
+            )
+            q = arm_guesses(self.problem, base, base_z[i], w0, self.path_arrays(seq[0])[1][0], np.zeros(N_JOINTS))[1]
+            got = place(i, seq[0], base, q)
+            set_pose(i, got.x)
+        t_first = time.perf_counter()
+
+        T = len(tl.times) if max_steps is None else min(max_steps, len(tl.times))
+        bases, joints = np.zeros((T, n, 3)), np.zeros((T, n, N_JOINTS))
+        waypoint_of = []
+        done_paths, placements = 0, 0
+        for step, visits in enumerate(tl.visits[:T]):
+            row = [None] * n
+            for v in visits:
+                i, k, m = v.air, v.path, v.waypoint
+                w, nm, d = self.path_arrays(k)
+                done_paths += v.last
+                if v.first:
+                    placements += 1
+                    got = place(i, k, x[i, :N_BASE], x[i, N_BASE : N_BASE + N_JOINTS])
+                    xi, ok = got.x, got.found
+                    if ok:
+                        xi = path_plan[i][0]
+                else:
+                    xi, ok = self._follow(i, k, m, x[i], path_plan.get(i), base_z[i], others(i), w, nm, d)
+                if not ok:
+                    failures.append({"step": step, "air": i, "toolpath": inst.ids[k], "waypoint": m})
+                set_pose(i, xi)
+                row[i] = (k, m)
+            bases[step], joints[step] = x[:, :N_BASE], x[:, N_BASE : N_BASE + N_JOINTS]
+            waypoint_of.append(row)
+            if progress is not None:
+                progress(done_paths)
+        bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
+        t_end = time.perf_counter()
+        seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "total": t_end - t0}
+        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements)
+
+    def _follow(self, i, k, m, x_prev, planned, base_z, others, w, nm, d):
+        """Waypoint m > 0 of tool-path k, the base pinned: the tool-path's plan if it is still clear, else a
+        re-solve from it, from the previous pose, then from the reaching guesses."""
+        s = self.solver
+        base = x_prev[:N_BASE]
+        q_prev = x_prev[N_BASE : N_BASE + N_JOINTS]
+        params = s.params(w[m], nm[m], d[m], q_prev, base, base_z, others)
+        lower, upper = self.problem.bounds(base, base_free=False)
+        starts = []
+        if planned is not None:
+            cand = planned[m]
+            if np.allclose(cand[:N_BASE], base) and float(self._violation(jnp.asarray(cand), params)) <= FEASIBLE:
+                return cand, True
+            starts.append(cand)
+        starts.append(x_prev)
+        starts += [
+            np.concatenate([base, q, [1.0]]) for q in arm_guesses(self.problem, base, base_z, w[m], nm[m], q_prev)[1:]
+        ]
+        best, best_v = x_prev, np.inf
+        for x0 in starts:
+            sol = s.solve_step(jnp.asarray(x0), lower, upper, params)
+            if feasible(sol):
+                return np.asarray(sol.x), True
+            if float(sol.violation) < best_v:
+                best, best_v = np.asarray(sol.x), float(sol.violation)
+        return best, False

@@ -1,0 +1,248 @@
+"""One AIR at one step of Stage 2 as a smooth constrained problem (MODEL.md, Stage 2; the paper's Eq. 13-22).
+
+Variables x = [base x, base y, base yaw, theta_1 .. theta_6, t]: the base pose is a variable only where the
+box bounds let it move (a mobile AIR at a tool-path's first waypoint); elsewhere its bounds pin it. t is
+an epigraph variable: the objective is t, with every term of the max below it as an inequality, so the
+max of Eq. 13 and 14 is exact and smooth (no smoothed max):
+
+    minimise t  s.t.  w_joint |theta_q - theta_prev_q| / theta_cap_q <= t         [13]
+                      w_base ||xy - xy_prev|| / BASE_TRANSLATION_CAP <= t,
+                      w_base |wrap(yaw - yaw_prev)| / BASE_YAW_CAP <= t          [14]
+
+A first waypoint is solved twice: base motion first (w_base = 1, w_joint = 0), then joint motion with the
+base pinned there (the lexicographic order of MODEL.md). Constraints g(x) <= 0 and h(x) = 0:
+
+    h: P^ee - o (3), sin(yaw error), sin(roll error)                             [20, 21]
+    g: D_min - D, D - D_max; cos(45 deg) - z_R . z_S (the approach angle)         [19, 21]
+       clearance margins: self pairs [16], other AIRs' spheres at this step [15], the part (no roller),
+       obstacles, the floor (no base) [17], the base outside the fixture's footprint (scene.py);
+       while a base is being placed, every waypoint of its tool-path within the arm's reach (`reach_rows`)
+    joint limits [22] and the base's workspace are the box bounds.
+
+The solver keeps margins inside the validator's bounds (deformation `DEFORMATION_MARGIN`, the approach angle
+`ANGLE_MARGIN`, clearances
+`CLEARANCE_MARGIN`, the distance field's own error on top), so a converged step passes the float64
+validator, which measures exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.robots import Robot
+from fpjax.kinematics.spheres import cross_clearances, self_clearances, world_centers
+from fpjax.kinematics.transforms import planar_pose
+from fpjax.planning.scene import Scene
+
+BASE_TRANSLATION_CAP = 1.0  # m: the base translation that counts as 1 in Eq. 14
+BASE_YAW_CAP = 1.0  # rad: the base turn that counts as 1 in Eq. 14
+PLACING_JOINT_MARGIN = 0.25  # rad
+REACH_FRACTION = 0.97  # of the shoulder-to-wrist length, for every waypoint of a tool-path being placed
+CLEARANCE_MARGIN = 0.005  # m the solver keeps between spheres, and from the floor and points
+FIELD_MARGIN = (
+    0.005  # m more against the part and obstacles: with CLEARANCE_MARGIN above the field's error (6.5 mm measured)
+)
+DEFORMATION_MARGIN = 1e-5  # m inside [D_min, D_max]
+ANGLE_MARGIN = 1e-4  # rad inside the approach-angle bound
+N_BASE, N_JOINTS = 3, 6
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The paper's Table 1 bounds (MODEL.md)."""
+
+    deformation: tuple[float, float] = (0.0, 0.02)  # m
+    position: float = 1e-4  # m: || P^ee - o ||
+    orientation: float = 1e-3  # rad: yaw and roll errors
+    pitch_deg: float = 45.0  # the approach angle
+    joint_cap: float = 1.0  # rad: theta_cap of Eq. 13, every joint
+
+
+DEFAULT_LIMITS = Limits()
+
+
+class StepParams(NamedTuple):
+    """Everything that changes from step to step (arrays: one compiled problem serves every step)."""
+
+    waypoint: object  # [3] o
+    normal: object  # [3] n (outward)
+    direction: object  # [3] x_S
+    q_prev: object  # [6] joints at the previous step
+    base_prev: object  # [3] base pose at the previous step
+    base_z: object  # [] height of base_top
+    others: object  # [O, 3] the other AIRs' sphere centres at this step (far away: none)
+    others_radii: object  # [O]
+    w_joint: object  # [] weight of Eq. 13
+    w_base: object  # [] weight of Eq. 14
+    reach_targets: object  # [R, 3] wrist positions the base must reach (the tool-path's, at a first waypoint)
+    w_reach: object  # [] 1: keep those within reach (a base being placed), 0: ignore them
+
+
+def _wrap(angle):
+    return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+@dataclass(frozen=True)
+class StepProblem:
+    """The functions of one AIR's step (closed over the robot and the scene; jit them once)."""
+
+    robot: Robot
+    scene: Scene
+    limits: Limits = DEFAULT_LIMITS
+
+    @property
+    def n(self) -> int:
+        return N_BASE + N_JOINTS + 1
+
+    @cached_property
+    def arm_lengths(self) -> tuple[int, float, float, float]:
+        """(shoulder link index, nearest and farthest shoulder-to-wrist distance, wrist-to-roller length) of a
+        6R arm whose shoulder is joint 2's child link, elbow joint 3's and wrist joint 5's, from the zero pose
+        and the elbow's joint limit (law of cosines)."""
+        chain = self.robot.chain
+        children = [j + 1 for j in chain.movable]
+        shoulder, elbow, wrist = children[1], children[2], children[4]
+        with jax.ensure_compile_time_eval():  # a constant of the robot, even when first asked inside jit
+            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
+        a, b = np.linalg.norm(p[elbow] - p[shoulder]), np.linalg.norm(p[wrist] - p[elbow])
+        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
+        nearest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend))
+        return shoulder, float(nearest), float(a + b), float(np.linalg.norm(p[-1] - p[wrist]))
+
+    @cached_property
+    def arm_segments(self) -> tuple[np.ndarray, float, float]:
+        """(shoulder position in the base_top frame, shoulder-to-elbow, elbow-to-wrist length) at the zero
+        pose, for the reaching guesses of base.py."""
+        chain = self.robot.chain
+        children = [j + 1 for j in chain.movable]
+        shoulder, elbow, wrist = children[1], children[2], children[4]
+        with jax.ensure_compile_time_eval():
+            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
+        return p[shoulder], float(np.linalg.norm(p[elbow] - p[shoulder])), float(np.linalg.norm(p[wrist] - p[elbow]))
+
+    def reach_targets(self, waypoints, normals) -> np.ndarray:
+        """[M, 3]: where the wrist is when the roller sits on each waypoint, pressed to mid-range, approaching
+        along -n."""
+        tool = self.arm_lengths[3]
+        lift = self.robot.roller_radius - 0.5 * sum(self.limits.deformation) + tool
+        return np.asarray(waypoints) + lift * np.asarray(normals)
+
+    def reach_rows(self, T, p: StepParams):
+        """2 R rows: each wrist target between the folded and the stretched arm, with margins."""
+        shoulder, nearest, farthest, _ = self.arm_lengths
+        d = jnp.sqrt(jnp.sum((p.reach_targets - T[shoulder, :3, 3]) ** 2, axis=-1) + 1e-18)
+        return p.w_reach * jnp.concatenate([d - REACH_FRACTION * farthest, nearest / REACH_FRACTION - d])
+
+    def _masks(self):
+        names = np.array(self.robot.spheres.link_names)
+        return names != "roller", names != "base_top"
+
+    def transforms(self, x, base_z):
+        root = planar_pose(x[0], x[1], x[2], base_z)
+        return link_transforms(self.robot.chain, x[N_BASE : N_BASE + N_JOINTS], root)
+
+    def centers(self, x, base_z):
+        return world_centers(self.robot.spheres, self.transforms(x, base_z))
+
+    def objective(self, x, p: StepParams):
+        return x[-1]
+
+    def contact(self, x, p: StepParams):
+        from fpjax.kinematics.roller import roller_contact
+
+        return roller_contact(
+            self.transforms(x, p.base_z)[-1], p.waypoint, p.normal, p.direction, self.robot.roller_radius
+        )
+
+    def equality(self, x, p: StepParams):
+        T = self.transforms(x, p.base_z)[-1]
+        c = self.contact(x, p)
+        y_r = T[:3, 1]
+        return jnp.concatenate([c.p_end_effector - p.waypoint, jnp.stack([y_r @ p.direction, y_r @ -p.normal])])
+
+    def inequality(self, x, p: StepParams):
+        lim, sc, sp = self.limits, self.scene, self.robot.spheres
+        t = x[-1]
+        q = x[N_BASE : N_BASE + N_JOINTS]
+        dq = (q - p.q_prev) / lim.joint_cap
+        motion_joint = jnp.concatenate([p.w_joint * dq - t, -p.w_joint * dq - t])
+        dyaw = _wrap(x[2] - p.base_prev[2])
+        dxy = jnp.sqrt(jnp.sum((x[:2] - p.base_prev[:2]) ** 2) + 1e-18)
+        motion_base = jnp.stack(
+            [p.w_base * dxy / BASE_TRANSLATION_CAP - t, p.w_base * jnp.abs(dyaw) / BASE_YAW_CAP - t]
+        )
+        T = self.transforms(x, p.base_z)
+        c = self.contact(x, p)
+        d_lo, d_hi = lim.deformation
+        roller = jnp.stack(
+            [
+                d_lo + DEFORMATION_MARGIN - c.deformation,
+                c.deformation - d_hi + DEFORMATION_MARGIN,
+                np.cos(np.radians(lim.pitch_deg) - ANGLE_MARGIN) - T[-1, :3, 2] @ -p.normal,
+            ]
+        )
+        centers = world_centers(sp, T)
+        radii = jnp.asarray(sp.radii)
+        not_roller, not_base = self._masks()
+        margin = CLEARANCE_MARGIN
+        parts = [
+            motion_joint,
+            motion_base,
+            roller,
+            margin - self_clearances(sp, centers),
+            margin - cross_clearances(centers, radii, p.others, p.others_radii).ravel(),
+            margin + FIELD_MARGIN - sc.part_field.clearances(centers[not_roller], radii[not_roller]),
+            margin - (centers[not_base, 2] - radii[not_base] - sc.floor_z),
+            self._footprint(x),
+            self.reach_rows(T, p),
+        ]
+        if sc.obstacle_field is not None:
+            parts.append(margin + FIELD_MARGIN - sc.obstacle_field.clearances(centers, radii))
+        return jnp.concatenate(parts)
+
+    def inequality_names(self, n_others: int, reach_count: int) -> list[str]:
+        """The name of every row of `inequality` (others: how many spheres of other AIRs)."""
+        sp = self.robot.spheres
+        not_roller, not_base = self._masks()
+        names = ["joint_motion"] * (2 * N_JOINTS) + ["base_motion"] * 2
+        names += ["deformation_min", "deformation_max", "approach"]
+        names += ["self_clearance"] * len(sp.self_pairs) + ["air_clearance"] * (len(sp.radii) * n_others)
+        names += ["part_clearance"] * int(not_roller.sum()) + ["floor_clearance"] * int(not_base.sum())
+        names += ["fixture_clearance"] + ["reach"] * (2 * reach_count)
+        if self.scene.obstacle_field is not None:
+            names += ["obstacle_clearance"] * len(sp.radii)
+        return names
+
+    EQUALITY_NAMES = ("position_x", "position_y", "position_z", "yaw_error", "roll_error")
+
+    def base_half_diagonal(self) -> float:
+        """The base spheres' reach in x, y from the base's centre."""
+        sp = self.robot.spheres
+        is_base = np.array(sp.link_names) == "base_top"
+        return float(np.max(np.linalg.norm(sp.centers[is_base, :2], axis=1) + sp.radii[is_base], initial=0.0))
+
+    def _footprint(self, x):
+        """The base beyond one of the footprint hull's edges by its half-diagonal (a convex keep-out)."""
+        h = jnp.asarray(self.scene.footprint)
+        outside = jnp.max(h[:, 0] * x[0] + h[:, 1] * x[1] - h[:, 2])
+        return jnp.atleast_1d(self.base_half_diagonal() + CLEARANCE_MARGIN - outside)
+
+    def bounds(self, base, base_free: bool, placing: bool | None = None):
+        """lower, upper [n]: joint limits; the base pinned at `base` or free in the workspace. While a base is
+        placed (`placing`, by default when it is free) the joint limits are `PLACING_JOINT_MARGIN` tighter, so
+        that the tool-path's later waypoints find room to move."""
+        margin = PLACING_JOINT_MARGIN if (base_free if placing is None else placing) else 0.0
+        lower = np.concatenate([np.asarray(base, float), self.robot.lower + margin, [-1e3]])
+        upper = np.concatenate([np.asarray(base, float), self.robot.upper - margin, [1e3]])
+        if base_free:
+            ws = self.scene.workspace
+            lower[:3] = [ws[0, 0], ws[1, 0], -2 * np.pi]
+            upper[:3] = [ws[0, 1], ws[1, 1], 2 * np.pi]
+        return lower, upper

@@ -1,0 +1,84 @@
+"""The steps of Stage 2 from an allocation (MODEL.md): when each AIR reaches each of its waypoints.
+
+The schedule is Stage 1's own simulation (`fpjax.allocation.schedule`, in float64) of the sequences,
+so Stage 2 never disagrees with the allocation about a start time. Waypoint m of tool-path k is reached
+at start_k + (arc length to m) / v_i; the steps are the sorted union of those times (times closer than
+`TIME_RESOLUTION` are one step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.allocation.chromosome import Chromosome
+from fpjax.allocation.problem import build_problem
+from fpjax.allocation.schedule import schedule
+from fpjax.config import AIRSpec
+from fpjax.instance import Instance
+
+TIME_RESOLUTION = 1e-6  # s
+
+
+@dataclass(frozen=True)
+class Visit:
+    air: int
+    path: int  # tool-path index in the instance
+    waypoint: int  # m
+    first: bool  # m == 0: the base may be re-placed
+    last: bool
+
+
+@dataclass(frozen=True)
+class Timeline:
+    start: np.ndarray  # [N] s, per tool-path
+    finish: np.ndarray  # [N] s
+    air_of: np.ndarray  # [N] int
+    times: np.ndarray  # [T] s: the steps
+    visits: tuple[tuple[Visit, ...], ...]  # per step: the active AIRs' waypoints, by AIR
+    sequences: tuple[tuple[int, ...], ...]  # per AIR: tool-path indices in order
+
+
+def chromosome_of(instance: Instance, sequences: list[list[str]]) -> Chromosome:
+    """The two-part chromosome that decodes to these per-AIR sequences (layer by layer per AIR)."""
+    index = {pid: k for k, pid in enumerate(instance.ids)}
+    layer = np.repeat(np.arange(instance.n_layers), instance.layer_sizes)
+    perm, counts = [], np.zeros((len(sequences), instance.n_layers), np.int32)
+    for z in range(instance.n_layers):
+        for i, seq in enumerate(sequences):
+            ks = [index[p] for p in seq if layer[index[p]] == z]
+            perm += ks
+            counts[i, z] = len(ks)
+    return Chromosome(jnp.asarray(perm, jnp.int32), jnp.asarray(counts))
+
+
+def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: list[list[str]]) -> Timeline:
+    problem = build_problem(instance, airs, dtype=jnp.float64)
+    chrom = chromosome_of(instance, sequences)
+    sched = schedule(problem, chrom)
+    perm = np.asarray(chrom.perm)
+    n = instance.n_paths
+    start, finish, air_of = np.zeros(n), np.zeros(n), np.zeros(n, int)
+    start[perm], finish[perm], air_of[perm] = np.asarray(sched.start), np.asarray(sched.finish), np.asarray(sched.air)
+    index = {pid: k for k, pid in enumerate(instance.ids)}
+    seqs = tuple(tuple(index[p] for p in seq) for seq in sequences)
+    events = []  # (time, air, path, m, count)
+    for i, seq in enumerate(seqs):
+        for k in seq:
+            m_count = int(instance.waypoint_mask[k].sum())
+            w = instance.waypoints[k, :m_count]
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(w, axis=0), axis=1))])
+            for m in range(m_count):
+                events.append((start[k] + arc[m] / airs[i].speed, i, k, m, m_count))
+    events.sort(key=lambda e: (e[0], e[1]))
+    times, visits = [], []
+    for t, i, k, m, count in events:
+        visit = Visit(i, k, m, m == 0, m == count - 1)
+        if times and t - times[-1] < TIME_RESOLUTION and all(v.air != i for v in visits[-1]):
+            visits[-1].append(visit)
+        else:
+            times.append(t)
+            visits.append([visit])
+    return Timeline(start, finish, air_of, np.array(times), tuple(tuple(v) for v in visits), seqs)

@@ -1,0 +1,121 @@
+"""Stage 2 end to end on a small patch of the dome: planned, validated independently, and the reports of
+a plan that breaks a constraint and of a tool-path out of reach."""
+
+import json
+
+import numpy as np
+import pytest
+
+import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.cli import main
+from fpjax.config import identical_airs
+from fpjax.instance import ToolPath, build_instance
+from fpjax.instance_file import save_instance
+from fpjax.kinematics.robots import load_robot
+from fpjax.parts import Part
+from fpjax.planning.planner import Planner, plan_data
+from fpjax.planning.validate import validate_plan
+
+PATCH = ("L1-P01", "L1-P02", "L1-P08", "L1-P15", "L1-P16", "L2-P01", "L2-P13")
+
+
+def patch_instance(dome_part, lift=None):
+    """Six tool-paths of the dome, two layers; `lift` = (id, dz) moves one tool-path up by dz."""
+    inst, _ = dome_part
+    layers = [[], []]
+    for pid in PATCH:
+        k = inst.ids.index(pid)
+        m = int(inst.waypoint_mask[k].sum())
+        w = inst.waypoints[k, :m].copy()
+        if lift and lift[0] == pid:
+            w[:, 2] += lift[1]
+        layers[int(pid[1]) - 1].append(ToolPath(pid, w, inst.normals[k, :m].copy()))
+    return build_instance("dome-patch", layers)
+
+
+# AIR 0 goes a quarter of the way round the dome for L1-P08 and back: its base must move twice.
+SEQUENCES = [["L1-P01", "L1-P02", "L1-P08", "L2-P01"], ["L1-P15", "L1-P16", "L2-P13"]]
+
+
+@pytest.fixture(scope="module")
+def planned(dome_part):
+    inst = patch_instance(dome_part)
+    part = Part(inst, dome_part[1], None)
+    planner = Planner(inst, part.mesh, load_robot())
+    airs = identical_airs(2, transition_time=19.72)
+    result = planner.plan(airs, SEQUENCES)
+    return part, planner, airs, result
+
+
+def test_patch_is_planned_completely_and_validates(planned):
+    part, planner, airs, result = planned
+    assert result.failures == []
+    n_waypoints = sum(int(part.instance.waypoint_mask[k].sum()) for k in range(part.instance.n_paths))
+    assert sum(v is not None for row in result.waypoint_of for v in row) == n_waypoints
+    report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "test#0"), part)
+    assert report["feasible"], report["violations"][:5]
+    assert report["worst"]["position_error"] <= 1e-4
+    assert report["worst"]["air_clearance"] > 0 and report["worst"]["part_clearance"] > 0
+    assert 0.0 <= report["worst"]["deformation_min"] and report["worst"]["deformation_max"] <= 0.02
+    # The previous base is tried first: L1-P02 (beside L1-P01) is laid from the same base, L1-P08 is not.
+    base_at = {row[0]: result.bases[t, 0] for t, row in enumerate(result.waypoint_of) if row[0] is not None}
+    np.testing.assert_array_equal(base_at[(1, 0)], base_at[(0, 0)])
+    assert np.linalg.norm(base_at[(2, 0)][:2] - base_at[(1, 0)][:2]) > 0.3
+
+
+def test_same_seed_same_plan(planned):
+    part, planner, airs, result = planned
+    again = planner.plan(airs, SEQUENCES)
+    np.testing.assert_array_equal(again.joints, result.joints)
+    np.testing.assert_array_equal(again.bases, result.bases)
+
+
+def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):
+    part, planner, airs, result = planned
+    plan = plan_data(result, planner, airs, "dome-patch", None, "test#0")
+    step = next(t for t, row in enumerate(plan.waypoints) if row[1] is not None and not row[1].endswith("/0"))
+    plan.joints = plan.joints.copy()
+    plan.joints[step, 1, 1] += 0.05  # shoulder: the roller leaves its waypoint by centimetres
+    report = validate_plan(plan, part)
+    assert not report["feasible"]
+    bad = [v for v in report["violations"] if v["constraint"] == "position_error"]
+    assert [(v["step"], v["air"], v["waypoint"]) for v in bad] == [(step, 1, plan.waypoints[step][1])]
+    assert bad[0]["value"] > 0.01 and bad[0]["bound"] == 1e-4
+
+
+def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_path, capsys):
+    inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
+    save_instance(inst, tmp_path / "patch.json")
+    alloc = {
+        "format": "fpjax-allocation/1",
+        "instance": "dome-patch",
+        "instance_file": "patch.json",
+        "airs": [
+            {
+                "name": f"air{i + 1}",
+                "speed": 0.1,
+                "transition_time": 19.72,
+                "idle_weight": 1.0,
+                "base": {"mobile": True},
+            }
+            for i in range(2)
+        ],
+        "objectives": ["makespan"],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": SEQUENCES}],
+        "chosen": 0,
+    }
+    (tmp_path / "a.json").write_text(json.dumps(alloc))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(tmp_path / "a.json"), "--quiet", "-o", str(out)]) == 1
+    text = capsys.readouterr().out
+    assert "unreached: AIR 1 tool-path L2-P13 waypoint 0" in text
+    assert "NOT feasible" in text
+    plan = json.loads(out.read_text())
+    assert plan["format"] == "fpjax-plan/1" and plan["report"]["feasible"] is False
+    assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
+    names = {v["constraint"] for v in plan["report"]["violations"] if v["waypoint"].startswith("L2-P13/")}
+    assert "position_error" in names
+    assert all(not v.get("waypoint", "").startswith("L1-") for v in plan["report"]["violations"])
+    # the written plan validates the same way on its own
+    assert main(["validate", str(out)]) == 1
+    assert "position_error" in capsys.readouterr().out

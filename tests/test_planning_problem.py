@@ -1,0 +1,169 @@
+"""The per-step problem (problem.py) against independent references: the validator's numpy roller
+geometry, a hand-worked roller pose, numpy sphere distances, and the timeline's arithmetic."""
+
+import numpy as np
+import pytest
+
+import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.config import AIRSpec
+from fpjax.instance import ToolPath, build_instance
+from fpjax.kinematics.environment import DistanceField
+from fpjax.kinematics.robots import load_robot
+from fpjax.planning.problem import ANGLE_MARGIN, CLEARANCE_MARGIN, N_BASE, StepParams, StepProblem
+from fpjax.planning.scene import Scene, footprint_halfplanes
+from fpjax.planning.timeline import build_timeline
+from fpjax.planning.validate import roller_values
+
+
+@pytest.fixture(scope="module")
+def problem():
+    robot = load_robot()
+    # A flat square of points 2 m away: far from every pose below, with a footprint to keep out of.
+    pts = np.array([[x, y, 0.5] for x in np.linspace(2.0, 2.4, 5) for y in np.linspace(-0.2, 0.2, 5)])
+    scene = Scene(
+        pts,
+        np.zeros((0, 3)),
+        DistanceField.build(pts, spacing=0.05),
+        None,
+        footprint_halfplanes(pts),
+        np.array([[-3, 3], [-3, 3]]),
+    )
+    return StepProblem(robot, scene)
+
+
+def _params(problem, o, n, d, q_prev, base_prev, others=None):
+    S = len(problem.robot.spheres.radii)
+    others = np.full((S, 3), 1e3) if others is None else others
+    return StepParams(
+        np.asarray(o, float),
+        np.asarray(n, float),
+        np.asarray(d, float),
+        np.asarray(q_prev, float),
+        np.asarray(base_prev, float),
+        np.asarray(0.3),
+        np.asarray(others, float),
+        np.tile(problem.robot.spheres.radii, len(others) // S),
+        np.asarray(1.0),
+        np.asarray(0.0),
+        np.zeros((4, 3)),
+        np.asarray(0.0),
+    )
+
+
+def test_equality_rows_match_the_validators_numpy_roller_geometry(problem):
+    rng = np.random.default_rng(0)
+    robot = problem.robot
+    for _ in range(20):
+        x = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 1), rng.uniform(robot.lower, robot.upper), [0.1]])
+        T = np.asarray(problem.transforms(x, 0.3))[-1]
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = np.cross(n, rng.normal(size=3))
+        d /= np.linalg.norm(d)
+        o = T[:3, 3] + rng.normal(scale=0.05, size=3)
+        h = np.asarray(problem.equality(x, _params(problem, o, n, d, x[3:9], x[:3])))
+        ref = roller_values(T, o, n, d, robot.roller_radius)
+        assert np.linalg.norm(h[:3]) == pytest.approx(ref["position_error"], abs=1e-12)
+        assert np.arcsin(h[3]) == pytest.approx(ref["yaw_error"], abs=1e-12)
+        assert np.arcsin(h[4]) == pytest.approx(ref["roll_error"], abs=1e-12)
+        g = np.asarray(problem.inequality(x, _params(problem, o, n, d, x[3:9], x[:3])))
+        assert -g[14] == pytest.approx(ref["deformation"] - 1e-5, abs=1e-12)  # D_min + margin - D
+        cos_bound = np.cos(np.radians(45) - ANGLE_MARGIN)
+        assert g[16] == pytest.approx(cos_bound - np.cos(np.radians(ref["approach_deg"])), abs=1e-9)
+
+
+def test_hand_worked_roller_pose_pitched_30_degrees():
+    """Roller axis y, approach z_R tilted 30 deg from z_S = -n about y; centre placed so D = 5 mm."""
+    r, D = 0.05, 0.005
+    n = np.array([0.0, 0.0, 1.0])
+    phi = np.radians(30)
+    z_r = np.array([np.sin(phi), 0.0, -np.cos(phi)])  # -z turned about y by -30 deg: pitch +30 deg
+    y_r = np.array([0.0, 1.0, 0.0])
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2] = np.cross(y_r, z_r), y_r, z_r
+    o = np.zeros(3)
+    T[:3, 3] = o + (r - D) * n
+    v = roller_values(T, o, n, np.array([1.0, 0.0, 0.0]), r)
+    assert v["deformation"] == pytest.approx(D, abs=1e-15)
+    assert v["approach_deg"] == pytest.approx(30.0, abs=1e-12)
+    assert v["yaw_error"] == pytest.approx(0.0, abs=1e-15) and v["roll_error"] == pytest.approx(0.0, abs=1e-15)
+    # P^c = P^COM + r (sin phi x_R + cos phi z_R) is straight below the centre, at z = (r - D) - r:
+    # moved D back towards the centre, P^ee is exactly o.
+    assert v["position_error"] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_epigraph_rows_are_the_normalised_joint_changes(problem):
+    robot = problem.robot
+    q_prev = np.zeros(6)
+    q = np.array([0.1, -0.3, 0.2, 0.0, 0.05, -0.01])
+    t = 0.25
+    x = np.concatenate([[0.0, 0.0, 0.0], q, [t]])
+    g = np.asarray(problem.inequality(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], q_prev, [0, 0, 0])))
+    np.testing.assert_allclose(g[:6], q - t, atol=1e-15)  # theta_cap = 1
+    np.testing.assert_allclose(g[6:12], -q - t, atol=1e-15)
+    assert max(g[:12]) == pytest.approx(0.3 - t)  # Eq. 13: the largest change, 0.3 rad
+    assert robot.chain.dof == 6
+
+
+def test_clearance_rows_against_another_air_match_numpy(problem):
+    robot = problem.robot
+    rng = np.random.default_rng(1)
+    x = np.concatenate([[0.0, 0.0, 0.0], rng.uniform(robot.lower, robot.upper) * 0.5, [0.0]])
+    other = np.concatenate([[0.45, 0.1, 2.0], rng.uniform(robot.lower, robot.upper) * 0.5, [0.0]])
+    c_self, c_other = np.asarray(problem.centers(x, 0.3)), np.asarray(problem.centers(other, 0.3))
+    g = np.asarray(problem.inequality(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], x[3:9], x[:3], c_other)))
+    names = problem.inequality_names(len(c_other), 4)
+    rows = g[[i for i, nm in enumerate(names) if nm == "air_clearance"]]
+    r = robot.spheres.radii
+    ref = np.linalg.norm(c_self[:, None] - c_other[None], axis=2) - r[:, None] - r[None, :]
+    np.testing.assert_allclose(rows, CLEARANCE_MARGIN - ref.ravel(), atol=1e-12)
+    assert len(names) == len(g)
+
+
+def test_base_bounds_pin_or_free_the_base(problem):
+    lo, hi = problem.bounds([0.5, -0.5, 1.0], base_free=False)
+    np.testing.assert_array_equal(lo[:N_BASE], hi[:N_BASE])
+    lo, hi = problem.bounds([0.5, -0.5, 1.0], base_free=True)
+    assert lo[0] == -3 and hi[1] == 3
+    np.testing.assert_allclose(hi[N_BASE : N_BASE + 6], problem.robot.upper - 0.25)
+
+
+def test_timeline_times_are_start_plus_arc_over_speed():
+    a = ToolPath("A", np.array([[0.0, 0, 0], [0.3, 0, 0], [0.5, 0, 0]]), np.tile([0, 0, 1.0], (3, 1)), prerequisites=())
+    b = ToolPath("B", np.array([[2.0, 0, 0], [2.0, 0.2, 0]]), np.tile([0, 0, 1.0], (2, 1)), prerequisites=())
+    c = ToolPath("C", np.array([[0.0, 1, 0], [0.1, 1, 0]]), np.tile([0, 0, 1.0], (2, 1)), prerequisites=("A",))
+    inst = build_instance("t", [[a, b], [c]])
+    airs = (AIRSpec("a", speed=0.1, transition_time=2.0), AIRSpec("b", speed=0.1, transition_time=2.0))
+    tl = build_timeline(inst, airs, [["A"], ["B", "C"]])
+    # A at 2, 5, 7 (0.3 m then 0.2 m at 0.1 m/s); B at 2, 4; C waits for A (finish 7 > 4 + 2): 7, 8.
+    np.testing.assert_allclose(tl.times, [2.0, 4.0, 5.0, 7.0, 8.0], atol=1e-9)
+    assert [[(v.air, v.waypoint) for v in vs] for vs in tl.visits] == [
+        [(0, 0), (1, 0)],
+        [(1, 1)],
+        [(0, 1)],
+        [(0, 2), (1, 0)],
+        [(1, 1)],
+    ]
+    assert [(v.first, v.last) for v in tl.visits[3]] == [(False, True), (True, False)]
+
+
+def test_reaching_guess_puts_the_roller_on_the_waypoint_when_the_normal_is_in_the_arm_plane(problem):
+    """The planar inverse kinematics of base.arm_guesses is exact for a normal in the arm's vertical plane."""
+    from fpjax.planning.base import arm_guesses
+
+    for base, o, n in [
+        ([0.2, -0.1, 0.4], [1.0, 0.3, 0.5], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 0.4], [0.7, 0.7, 0.6], [-0.6 / np.sqrt(2), -0.6 / np.sqrt(2), 0.8]),  # tilted to the base
+    ]:
+        base = np.array(base)
+        o, n = np.array(o), np.array(n)
+        guesses = arm_guesses(problem, base, 0.3, o, n, np.zeros(6))
+        # previous, 8 straight along -n, 8 leant (none for a vertical normal), the fixed reaching pose
+        assert len(guesses) == (10 if n[2] == 1.0 else 18)
+        robot = problem.robot
+        inside = [q for q in guesses[1:9] if np.all((q > robot.lower) & (q < robot.upper))]
+        assert len(inside) >= 3  # elbow forward and back, four roller-axis turns each; some clipped to limits
+        for q in inside:
+            T = np.asarray(problem.transforms(np.concatenate([base, q, [0.0]]), 0.3))[-1]
+            np.testing.assert_allclose(T[:3, 3], o + (0.05 - 0.01) * n, atol=1e-9)
+            np.testing.assert_allclose(T[:3, 2], -n, atol=1e-9)  # approaching along -n

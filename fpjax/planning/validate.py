@@ -33,6 +33,12 @@ class Report:
         return {"feasible": self.feasible, "worst": self.worst, "violations": self.violations, "checked": self.checked}
 
 
+def _pose_change(a: np.ndarray, b: np.ndarray) -> float:
+    """The larger of the x, y shifts and the turn (wrapped) between two base poses [x, y, yaw]."""
+    turn = np.arctan2(np.sin(a[2] - b[2]), np.cos(a[2] - b[2]))
+    return float(max(abs(a[0] - b[0]), abs(a[1] - b[1]), abs(turn)))
+
+
 def laying_direction(w: np.ndarray, n: np.ndarray, m: int) -> np.ndarray:
     """x_S at waypoint m (MODEL.md): central difference, forward at the first, backward at the last."""
     last = len(w) - 1
@@ -111,7 +117,7 @@ def validate(
             q = joints[step, i]
             record("joint_limit_margin", float(np.min(np.minimum(q - lo_q, hi_q - q))), 0.0, "min", step, i)
             if fixed_bases[i] is not None:
-                dev = float(np.max(np.abs(bases[step, i] - fixed_bases[i])))
+                dev = _pose_change(bases[step, i], fixed_bases[i])
                 record("fixed_base_motion", dev, BASE_TOLERANCE, "max", step, i)
             active = waypoint_of[step][i]
             if active is not None:
@@ -120,7 +126,7 @@ def validate(
                 if m == 0 or current_path[i] != k:
                     current_path[i], path_base[i] = k, bases[step, i].copy()
                 else:
-                    dev = float(np.max(np.abs(bases[step, i] - path_base[i])))
+                    dev = _pose_change(bases[step, i], path_base[i])
                     record("base_motion_in_toolpath", dev, BASE_TOLERANCE, "max", step, i, where)
                 x_s = laying_direction(waypoints[k], normals[k], m)
                 v = roller_values(tf[step, i, -1], waypoints[k][m], normals[k][m], x_s, robot.roller_radius)

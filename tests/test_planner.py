@@ -119,3 +119,24 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     # the written plan validates the same way on its own
     assert main(["validate", str(out)]) == 1
     assert "position_error" in capsys.readouterr().out
+
+
+def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsys):
+    inst = patch_instance(dome_part)
+    save_instance(inst, tmp_path / "patch.json")
+    alloc = {
+        "format": "fpjax-allocation/1",
+        "instance": "dome-patch",
+        "instance_file": "patch.json",
+        "airs": [{"base": {"mobile": True}}, {"base": {"mobile": True}}],
+        "objectives": ["makespan"],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": SEQUENCES}],
+        "chosen": 0,
+    }
+    (tmp_path / "a.json").write_text(json.dumps(alloc))
+    assert main(["plan", str(tmp_path / "a.json"), "--solution", "3", "-o", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"fpjax: {tmp_path / 'a.json'}: solutions: --solution 3: the front has 1"
+    assert main(["plan", str(tmp_path / "missing.json"), "-o", str(tmp_path / "p.json")]) == 2
+    assert "missing.json" in capsys.readouterr().err
+    assert not (tmp_path / "p.json").exists()

@@ -50,9 +50,11 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
     f = np.sum(d2 * r, axis=-1)
     c = np.sum(d1 * r, axis=-1)
     b = np.sum(d1 * d2, axis=-1)
-    eps = 1e-18
-    a_ok = a > eps
-    e_ok = e > eps
+    eps = 1e-18  # relative threshold of the parallel test
+    # A segment counts as a point only when shorter than 1e-15 m: treating a longer one as its first end
+    # would be wrong by up to its length (hypothesis found 1e-9 m against a 1e-9 m segment).
+    a_ok = a > 1e-30
+    e_ok = e > 1e-30
     safe_a = np.where(a_ok, a, 1.0)
     safe_e = np.where(e_ok, e, 1.0)
     denom = a * e - b * b

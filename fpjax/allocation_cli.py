@@ -166,7 +166,9 @@ def cmd_allocate(args) -> int:
         choose=args.choose,
     )
     result = allocate(part.instance, airs, config, progress=not args.quiet and sys.stderr.isatty())
-    ref, ref_file = (args.part, None) if part.paper else (part.instance.name, _relative(args.part, args.output))
+    ref, ref_file = (
+        (args.part, None) if part.paper else (part.instance.name, relative_to_output(args.part, args.output))
+    )
     save_allocation(result, args.output, ref, ref_file)
     n = len(airs)
     print(
@@ -184,7 +186,7 @@ def _is_number(text: str) -> bool:
         return False
 
 
-def _relative(instance_path: str, output: str) -> str:
+def relative_to_output(instance_path, output: str) -> str:
     """The instance file's path as the allocation file records it: relative to the output's folder."""
     import os
 

@@ -74,6 +74,7 @@ def report_lines(report: dict, limit: int | None = 20) -> list[str]:
 
 def cmd_plan(args) -> int:
     import fpjax.kinematics  # noqa: F401  (float64)
+    from fpjax.allocation_cli import relative_to_output
     from fpjax.allocation_file import parse_allocation
     from fpjax.files import read_json
     from fpjax.kinematics.robots import load_robot
@@ -101,9 +102,9 @@ def cmd_plan(args) -> int:
     result.seconds["scene"] = scene_seconds
     ref_file = None
     if data.get("instance_file") and not args.instance:
-        ref_file = _relative(Path(args.allocation).resolve().parent / data["instance_file"], args.output)
+        ref_file = relative_to_output(Path(args.allocation).resolve().parent / data["instance_file"], args.output)
     elif args.instance and args.instance not in ("dome", "curved"):
-        ref_file = _relative(Path(args.instance).resolve(), args.output)
+        ref_file = relative_to_output(Path(args.instance).resolve(), args.output)
     plan = plan_data(
         result, planner, alloc["airs"], str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}"
     )
@@ -136,9 +137,3 @@ def cmd_validate(args) -> int:
     print(f"{args.plan}: {len(plan.times)} steps, {len(plan.airs)} AIRs")
     print("\n".join(report_lines(report, None if args.all else 20)))
     return 0 if report["feasible"] else 1
-
-
-def _relative(path: Path, output: str) -> str:
-    import os
-
-    return os.path.relpath(Path(path).resolve(), Path(output).resolve().parent)

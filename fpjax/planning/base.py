@@ -57,8 +57,7 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
     where the roller needs it, approaching along -n or leant `LEAN_DEG` towards the vertical; elbow
     forward and back), each with the roller's axis in four directions (the orientation constraints pick
     one), then the fixed reaching pose."""
-    shoulder0, a, b = problem.arm_segments
-    tool = problem.arm_lengths[3]
+    shoulder0, a, b, tool = problem.arm_segments
     c, s = np.cos(base[2]), np.sin(base[2])
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     shoulder = np.array([base[0], base[1], base_z]) + rot @ shoulder0

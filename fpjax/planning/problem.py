@@ -39,7 +39,7 @@ from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.spheres import cross_clearances, self_clearances, world_centers
 from fpjax.kinematics.transforms import planar_pose
-from fpjax.planning.scene import Scene
+from fpjax.planning.scene import Scene, base_half_diagonal
 
 BASE_TRANSLATION_CAP = 1.0  # m: the base translation that counts as 1 in Eq. 14
 BASE_YAW_CAP = 1.0  # rad: the base turn that counts as 1 in Eq. 14
@@ -102,30 +102,31 @@ class StepProblem:
         return N_BASE + N_JOINTS + 1
 
     @cached_property
-    def arm_lengths(self) -> tuple[int, float, float, float]:
-        """(shoulder link index, nearest and farthest shoulder-to-wrist distance, wrist-to-roller length) of a
-        6R arm whose shoulder is joint 2's child link, elbow joint 3's and wrist joint 5's, from the zero pose
-        and the elbow's joint limit (law of cosines)."""
+    def arm_segments(self) -> tuple[np.ndarray, float, float, float]:
+        """(shoulder position in the base_top frame, shoulder-to-elbow, elbow-to-wrist, wrist-to-roller length)
+        at the zero pose of a 6R arm whose shoulder is joint 2's child link, elbow joint 3's and wrist
+        joint 5's."""
         chain = self.robot.chain
         children = [j + 1 for j in chain.movable]
         shoulder, elbow, wrist = children[1], children[2], children[4]
         with jax.ensure_compile_time_eval():  # a constant of the robot, even when first asked inside jit
             p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
-        a, b = np.linalg.norm(p[elbow] - p[shoulder]), np.linalg.norm(p[wrist] - p[elbow])
-        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
-        nearest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend))
-        return shoulder, float(nearest), float(a + b), float(np.linalg.norm(p[-1] - p[wrist]))
+        lengths = [
+            np.linalg.norm(p[elbow] - p[shoulder]),
+            np.linalg.norm(p[wrist] - p[elbow]),
+            np.linalg.norm(p[-1] - p[wrist]),
+        ]
+        return (p[shoulder], *(float(v) for v in lengths))
 
     @cached_property
-    def arm_segments(self) -> tuple[np.ndarray, float, float]:
-        """(shoulder position in the base_top frame, shoulder-to-elbow, elbow-to-wrist length) at the zero
-        pose, for the reaching guesses of base.py."""
+    def arm_lengths(self) -> tuple[int, float, float, float]:
+        """(shoulder link index, nearest and farthest shoulder-to-wrist distance, wrist-to-roller length):
+        the nearest from the elbow's joint limit (law of cosines)."""
         chain = self.robot.chain
-        children = [j + 1 for j in chain.movable]
-        shoulder, elbow, wrist = children[1], children[2], children[4]
-        with jax.ensure_compile_time_eval():
-            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
-        return p[shoulder], float(np.linalg.norm(p[elbow] - p[shoulder])), float(np.linalg.norm(p[wrist] - p[elbow]))
+        _, a, b, tool = self.arm_segments
+        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
+        nearest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend))
+        return chain.movable[1] + 1, float(nearest), a + b, tool
 
     def reach_targets(self, waypoints, normals) -> np.ndarray:
         """[M, 3]: where the wrist is when the roller sits on each waypoint, pressed to mid-range, approaching
@@ -222,17 +223,11 @@ class StepProblem:
 
     EQUALITY_NAMES = ("position_x", "position_y", "position_z", "yaw_error", "roll_error")
 
-    def base_half_diagonal(self) -> float:
-        """The base spheres' reach in x, y from the base's centre."""
-        sp = self.robot.spheres
-        is_base = np.array(sp.link_names) == "base_top"
-        return float(np.max(np.linalg.norm(sp.centers[is_base, :2], axis=1) + sp.radii[is_base], initial=0.0))
-
     def _footprint(self, x):
         """The base beyond one of the footprint hull's edges by its half-diagonal (a convex keep-out)."""
         h = jnp.asarray(self.scene.footprint)
         outside = jnp.max(h[:, 0] * x[0] + h[:, 1] * x[1] - h[:, 2])
-        return jnp.atleast_1d(self.base_half_diagonal() + CLEARANCE_MARGIN - outside)
+        return jnp.atleast_1d(base_half_diagonal(self.robot.spheres) + CLEARANCE_MARGIN - outside)
 
     def bounds(self, base, base_free: bool, placing: bool | None = None):
         """lower, upper [n]: joint limits; the base pinned at `base` or free in the workspace. While a base is

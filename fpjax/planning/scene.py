@@ -37,6 +37,13 @@ class Scene:
     floor_z: float = 0.0
 
 
+def base_half_diagonal(spheres) -> float:
+    """The base spheres' (link `base_top`) reach in x, y from the base's centre: how far a base stays
+    outside the fixture's footprint."""
+    is_base = np.array(spheres.link_names) == "base_top"
+    return float(np.max(np.linalg.norm(spheres.centers[is_base, :2], axis=1) + spheres.radii[is_base], initial=0.0))
+
+
 def sample_mesh(mesh: trimesh.Trimesh, spacing: float = PART_SAMPLE_SPACING) -> np.ndarray:
     """[P, 3]: the mesh's vertices after splitting every edge longer than `spacing` (deterministic)."""
     vertices, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=spacing)

@@ -18,6 +18,7 @@ from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.transforms import planar_pose
 from fpjax.planning.problem import DEFAULT_LIMITS, Limits
+from fpjax.planning.scene import base_half_diagonal
 
 BASE_TOLERANCE = 1e-9  # m and rad: a base that must hold still moves less than this
 
@@ -108,6 +109,7 @@ def validate(
                 row["waypoint"] = where
             violations.append(row)
 
+    half = base_half_diagonal(sp)
     lo_q, hi_q = robot.lower, robot.upper
     d_lo, d_hi = limits.deformation
     current_path = [None] * n
@@ -150,8 +152,6 @@ def validate(
                 dist, _ = obstacle_tree.query(c)
                 record("obstacle_clearance", float(np.min(dist - radii)), 0.0, "min", step, i)
             record("floor_clearance", float(np.min(c[not_base, 2] - radii[not_base])), 0.0, "min", step, i)
-            is_base = ~not_base
-            half = float(np.max(np.linalg.norm(sp.centers[is_base, :2], axis=1) + radii[is_base], initial=0.0))
             outside = float(np.max(footprint[:, :2] @ bases[step, i, :2] - footprint[:, 2]))
             record("fixture_clearance", outside - half, 0.0, "min", step, i)
     worst = {k: float(v) for k, v in worst.items()}

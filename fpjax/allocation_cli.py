@@ -55,6 +55,12 @@ def add_allocate_parser(sub) -> None:
     p.add_argument(
         "--fixed-bases", type=_bases, default=None, help="fixed bases, x,y,z;x,y,z: the centre of each base's top"
     )
+    p.add_argument(
+        "--robot",
+        default="fpjax-6dof",
+        help="with fixed bases: the arm (built-in or URDF) whose reach limits each AIR's tool-paths (fpjax-6dof)",
+    )
+    p.add_argument("--spheres", help="sphere model of a URDF robot (default: NAME.spheres.yml beside it)")
     p.add_argument("--population", type=whole_number(1), default=200, help="population size, even (200)")
     p.add_argument("--generations", type=whole_number(0), default=500, help="generations (500)")
     p.add_argument(
@@ -165,7 +171,15 @@ def cmd_allocate(args) -> int:
         seed=args.seed,
         choose=args.choose,
     )
-    result = allocate(part.instance, airs, config, progress=not args.quiet and sys.stderr.isatty())
+    reachable, reach_lines = _fixed_reach(args, part.instance, airs) if fixed else (None, [])
+    result = allocate(part.instance, airs, config, progress=not args.quiet and sys.stderr.isatty(), reachable=reachable)
+    if reachable is not None:
+        result.extra["reach"] = {
+            "robot": args.robot,
+            "out_of_reach": {
+                a.name: [part.instance.ids[k] for k in np.flatnonzero(~reachable[i])] for i, a in enumerate(airs)
+            },
+        }
     ref, ref_file = (
         (args.part, None) if part.paper else (part.instance.name, relative_to_output(args.part, args.output))
     )
@@ -174,9 +188,33 @@ def cmd_allocate(args) -> int:
     print(
         f"{part.instance.name}: {n} AIR{'s' if n > 1 else ''}, objectives {', '.join(objectives)}; population {config.population}, {config.generations} generations, seed {config.seed}"
     )
+    for line in reach_lines:
+        print(line)
     print(summary(result))
     print(f"wrote {args.output}")
     return 0
+
+
+def _fixed_reach(args, instance, airs):
+    """([n, N] which AIR may lay which tool-path, the lines saying so) for fixed bases."""
+    from fpjax.kinematics.reach import REACH_FRACTION, fixed_base_reach
+    from fpjax.kinematics.robots import load_robot
+
+    robot = load_robot(args.robot, args.spheres)
+    mask, nobody = fixed_base_reach(instance, robot, [a.position for a in airs])
+    if instance.normals is None:
+        return None, ["reach: the instance has no normals, so no tool-path is held out of an AIR's reach"]
+    counts = ", ".join(f"{a.name} {int(mask[i].sum())}" for i, a in enumerate(airs))
+    lines = [
+        f"reach ({robot.name}, {100 * REACH_FRACTION:.0f} % of its stretch): tool-paths each fixed AIR may lay: "
+        f"{counts} of {instance.n_paths}"
+    ]
+    if nobody:
+        lines.append(
+            f"warning: {len(nobody)} tool-path{'s are' if len(nobody) > 1 else ' is'} out of every base's reach "
+            f"(left to any AIR; Stage 2 will report them unreached): {', '.join(nobody)}"
+        )
+    return mask, lines
 
 
 def _is_number(text: str) -> bool:

@@ -120,6 +120,8 @@ def allocation_to_json(result, instance_ref: str, instance_file: str | None = No
         "choose": config.choose,
         "version": __version__,
     }
+    if "reach" in result.extra:  # fixed bases: the tool-paths held out of each AIR's reach
+        out["run"]["reach"] = result.extra["reach"]
     return out
 
 

@@ -118,7 +118,7 @@ def cmd_plan(args) -> int:
         f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
         f"{len(plan.times)} steps, {result.base_moves} base moves; planned in {t1 - t0:.1f} s "
         f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
-        f"{result.seconds['steps']:.1f} s; the first run of a session includes compiling), validated in "
+        f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), validated in "
         f"{time.perf_counter() - t1:.1f} s"
     )
     print("\n".join(report_lines(report)))

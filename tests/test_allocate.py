@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 import fpjax.allocation  # noqa: F401
@@ -57,6 +58,24 @@ def test_fixed_bases_and_reachability(panel):
     assert sol.objectives["reachability"] == pytest.approx(want["reachability"], rel=1e-9)
     with pytest.raises(ValueError, match="fixed bases"):
         allocate(panel, identical_airs(2), config)
+
+
+def test_reach_constraint_is_honoured_by_every_solution(panel):
+    # AIR 0 may lay only the tool-paths left of x = 0.1, AIR 1 only those right of -0.1 (a band both may).
+    airs = identical_airs(2, transition_time=7.0, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+    x = np.array([panel.toolpath(k).waypoints[:, 0].mean() for k in range(panel.n_paths)])
+    reachable = np.stack([x < 0.1, x > -0.1])
+    assert reachable.all(axis=0).any() and not reachable.all()
+    config = Stage1Config(objectives=("makespan", "min_distance"), population=32, generations=30, chunk=10)
+    result = allocate(panel, airs, config, reachable=reachable)
+    assert result.solutions
+    for sol in result.solutions:
+        assert sol.out_of_reach == 0
+        for i, seq in enumerate(sol.sequences):
+            assert all(reachable[i, panel.index[p]] for p in seq), (i, seq)
+    # Unconstrained, the same search gives tool-paths to an AIR the mask would forbid.
+    free = allocate(panel, airs, config)
+    assert any(not reachable[i, panel.index[p]] for s in free.solutions for i, q in enumerate(s.sequences) for p in q)
 
 
 def test_same_seed_same_file_and_no_recompilation(panel):
@@ -119,6 +138,31 @@ def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):
         "base": {"mobile": True},
     }
     assert data["run"]["seed"] == 0 and "seconds" not in data["run"]
+
+
+def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsys, panel):
+    from fpjax.kinematics.reach import fixed_base_reach
+    from fpjax.kinematics.robots import load_robot
+
+    part = tmp_path / "panel.json"
+    save_instance(panel, part)
+    out = tmp_path / "alloc.json"
+    bases = [(0.0, -1.1, 0.3), (0.0, 1.1, 0.3)]  # each reaches 38 of the 44 tool-paths, together all
+    args = ["allocate", str(part), "--fixed-bases", ";".join(",".join(map(str, b)) for b in bases)]
+    assert main(args + ["--population", "32", "--generations", "30", "--quiet", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    mask, nobody = fixed_base_reach(panel, load_robot(), bases)
+    assert 0 < mask[1].sum() < panel.n_paths and 0 < mask[0].sum() < panel.n_paths and not nobody
+    assert (
+        f"reach (fpjax-6dof, 97 % of its stretch): tool-paths each fixed AIR may lay: air1 {mask[0].sum()}, "
+        f"air2 {mask[1].sum()} of {panel.n_paths}" in text
+    )
+    data = json.loads(out.read_text())
+    held = data["run"]["reach"]["out_of_reach"]
+    assert held == {f"air{i + 1}": [panel.ids[k] for k in np.flatnonzero(~mask[i])] for i in range(2)}
+    for sol in data["solutions"]:
+        for i, seq in enumerate(sol["sequences"]):
+            assert not set(seq) & set(held[f"air{i + 1}"])
 
 
 BAD = [

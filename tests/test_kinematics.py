@@ -14,10 +14,10 @@ from fpjax.kinematics.urdf import parse_urdf
 # The fpjax-6dof arm as a standard DH table, worked out by hand from its URDF (docs/robot.md):
 # (a, alpha, d, theta offset); the roller is 0.24 m beyond the flange along its z.
 DH = [
-    (0.0, -np.pi / 2, 0.40, 0.0),
-    (0.55, 0.0, 0.0, -np.pi / 2),
+    (0.0, -np.pi / 2, 0.10, 0.0),
+    (0.70, 0.0, 0.0, -np.pi / 2),
     (0.0, np.pi / 2, 0.0, np.pi / 2),
-    (0.0, -np.pi / 2, 0.45, 0.0),
+    (0.0, -np.pi / 2, 0.60, 0.0),
     (0.0, np.pi / 2, 0.0, 0.0),
     (0.0, 0.0, 0.10, 0.0),
 ]

@@ -115,3 +115,26 @@ def test_dominance_matrix():
     want[0, 2] = want[0, 3] = want[1, 2] = want[1, 3] = True  # equal points do not dominate each other
     np.testing.assert_array_equal(dom, want)
     assert list(itertools.chain(nsga2.nondominated_rank(f).tolist())) == [0, 0, 1, 1]
+
+
+def test_constrained_dominance_matrix():
+    # Deb's rule: less violation dominates whatever the objectives; equal violation compares by Pareto.
+    f = jnp.array([[0.0, 0.0], [5.0, 5.0], [1.0, 1.0], [2.0, 2.0]])
+    v = jnp.array([2.0, 0.0, 1.0, 1.0])
+    dom = np.asarray(nsga2.dominance(f, v))
+    want = np.zeros((4, 4), bool)
+    want[1, [0, 2, 3]] = True  # the only feasible point dominates all, though it is worst in both objectives
+    want[2, [0, 3]] = want[3, 0] = True
+    np.testing.assert_array_equal(dom, want)
+    assert nsga2.nondominated_rank(f, v).tolist() == [3, 0, 1, 2]
+
+
+def test_constrained_run_keeps_to_the_feasible_part_of_the_front():
+    # Schaffer's problem with x >= 1.5 required: the constrained front is 1.5 <= x <= 2.
+    ops = schaffer_ops()._replace(violation=lambda x: jnp.maximum(1.5 - x[0], 0.0))
+    state, _ = jax.jit(lambda key: nsga2.run_chunk(nsga2.init_state(key, ops, 40), ops, 0.9, 60, jnp.int32(60), 8))(
+        jax.random.key(0)
+    )
+    x = np.asarray(state.population)[:, 0]
+    assert (np.asarray(state.violation) == 0).all() and (np.asarray(state.rank) == 0).all()
+    assert x.min() >= 1.5 and x.max() < 2.05 and x.max() - x.min() > 0.4

@@ -75,7 +75,7 @@ def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):
     plan = plan_data(result, planner, airs, "dome-patch", None, "test#0")
     step = next(t for t, row in enumerate(plan.waypoints) if row[1] is not None and not row[1].endswith("/0"))
     plan.joints = plan.joints.copy()
-    plan.joints[step, 1, 1] += 0.05  # shoulder: the roller leaves its waypoint by centimetres
+    plan.joints[step, 1, 0] += 0.05  # joint 1: the roller swings sideways off its waypoint by centimetres
     report = validate_plan(plan, part)
     assert not report["feasible"]
     bad = [v for v in report["violations"] if v["constraint"] == "position_error"]

@@ -45,7 +45,7 @@ def _params(problem, o, n, d, q_prev, base_prev, others=None):
         np.tile(problem.robot.spheres.radii, len(others) // S),
         np.asarray(1.0),
         np.asarray(0.0),
-        np.zeros((4, 3)),
+        np.tile(np.array([[0.0, 0, 0], [0, 0, 1], [1, 0, 0]]), (4, 1, 1)),  # reach rows off (w_reach 0)
         np.asarray(0.0),
     )
 

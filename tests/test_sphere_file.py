@@ -16,7 +16,7 @@ def test_round_trip(tmp_path, suffix):
     save_spheres(model, path, robot="fpjax-6dof")
     again = load_spheres(path)
     assert again == model
-    assert again.count == 20
+    assert again.count == 18
 
 
 def test_user_robot_finds_spheres_beside_its_urdf(tmp_path):
@@ -24,7 +24,7 @@ def test_user_robot_finds_spheres_beside_its_urdf(tmp_path):
     urdf.write_text((ROBOTS_DIR / "fpjax-6dof.urdf").read_text())
     save_spheres(load_spheres(ROBOTS_DIR / "fpjax-6dof.spheres.yml"), tmp_path / "arm.spheres.json")
     robot = load_robot(str(urdf))
-    assert robot.spheres.centers.shape == (20, 3)
+    assert robot.spheres.centers.shape == (18, 3)
     assert robot.source == str(urdf)
 
 

@@ -49,16 +49,16 @@ def numpy_centers(robot, q):
 def test_sphere_model_counts(robot):
     per_link = {name: len(s) for name, s in robot.sphere_model.spheres.items()}
     arm = sum(per_link[f"link_{i}"] for i in range(1, 7) if f"link_{i}" in per_link)
-    assert arm == 7  # the paper's Fig. 4
-    assert per_link["base_top"] == 8 and per_link["roller"] == 3 and per_link["head"] == 2
-    assert robot.spheres.centers.shape == (20, 3)
+    assert arm == 9  # the paper's Fig. 4 has 7; our longer upper arm and elbow get one more each
+    assert per_link["base_top"] == 4 and per_link["roller"] == 3 and per_link["head"] == 2
+    assert robot.spheres.centers.shape == (18, 3)
 
 
 def test_world_centers_and_self_clearances_match_numpy(robot):
     q = np.random.default_rng(0).uniform(robot.lower, robot.upper, size=(30, 6))
     centers = np.asarray(world_centers(robot.spheres, link_transforms(robot.chain, q)))
     ref = np.stack([numpy_centers(robot, qi) for qi in q])
-    assert centers.shape == (30, 20, 3)
+    assert centers.shape == (30, 18, 3)
     assert np.abs(centers - ref).max() < 1e-12
     clear = np.asarray(self_clearances(robot.spheres, jnp.asarray(centers)))
     i, j = robot.spheres.self_pairs.T
@@ -73,21 +73,22 @@ def test_self_pairs_skip_adjacent_bodies_and_ignored_links(robot):
     assert frozenset(("link_1", "link_2")) not in pairs  # adjacent
     assert frozenset(("head", "roller")) not in pairs  # one body (fixed joint)
     assert frozenset(("link_5", "head")) not in pairs  # head rides on link_6: adjacent to link_5
-    assert frozenset(("base_top", "link_5")) in pairs  # the folded wrist can reach the base
+    assert frozenset(("base_top", "link_2")) in pairs  # the upper arm pointing down can reach the base
+    assert frozenset(("base_top", "link_5")) not in pairs  # the elbow's limit keeps the wrist 0.8 m out
     assert not pairs & robot.sphere_model.ignore
 
 
 def test_shipped_ignore_list_is_the_sampled_one(robot):
     found = sampled_ignore_pairs(robot.chain, robot.sphere_model, samples=20_000, seed=0)
     assert found["at_rest"] | found["never"] == robot.sphere_model.ignore
-    assert len(robot.sphere_model.ignore) == 16
+    assert len(robot.sphere_model.ignore) == 19
 
 
 def test_inter_robot_clearances_match_numpy(robot):
     rng = np.random.default_rng(1)
-    centers = rng.normal(size=(4, 3, 20, 3))  # batch 4, three robots
+    centers = rng.normal(size=(4, 3, 18, 3))  # batch 4, three robots
     out = np.asarray(inter_robot_clearances(jnp.asarray(centers), robot.spheres.radii))
-    assert out.shape == (4, 3, 20, 20)
+    assert out.shape == (4, 3, 18, 18)
     r = robot.spheres.radii
     for k, (a, b) in enumerate([(0, 1), (0, 2), (1, 2)]):
         ref = np.linalg.norm(centers[:, a, :, None] - centers[:, b, None, :], axis=-1) - r[:, None] - r[None, :]

@@ -5,6 +5,10 @@ crowding, as pymoo), elitist survival of the best half of parents + offspring. T
 run in lax.scan chunks (the caller shows progress between chunks), and the whole thing vmaps over
 independent runs. Objectives are minimised.
 
+Constraints (optional): `Operators.violation` gives each individual a total violation >= 0, and
+dominance is Deb's constrained domination (the same paper, Sec. VI): a smaller violation dominates;
+equal violations (0 for the feasible) compare by Pareto dominance. Without it every violation is 0.
+
 The dominance matrix is K x K for K = 2 x population: 4 MB of booleans at population 1,000 and 100 MB
 at 5,000, where sorting starts to dominate a generation; beyond that use several runs.
 """
@@ -21,6 +25,7 @@ import jax.numpy as jnp
 class NSGA2State(NamedTuple):
     population: Any  # pytree, leading axis P
     objectives: jax.Array  # [P, m] minimised
+    violation: jax.Array  # [P] total constraint violation, 0 when feasible
     rank: jax.Array  # [P] int32: 0 is the non-dominated front
     crowding: jax.Array  # [P]
     key: jax.Array
@@ -34,18 +39,30 @@ class Operators(NamedTuple):
     evaluate: Callable  # individual -> [m]
     crossover: Callable  # (key, a, b) -> (child, child)
     mutate: Callable  # (key, individual) -> individual
+    violation: Callable | None = None  # individual -> [] >= 0; None: unconstrained
+
+    def measure(self, population):
+        """(objectives [P, m], violation [P]) of a population."""
+        objectives = jax.vmap(self.evaluate)(population)
+        if self.violation is None:
+            return objectives, jnp.zeros(objectives.shape[0], objectives.dtype)
+        return objectives, jax.vmap(self.violation)(population).astype(objectives.dtype)
 
 
-def dominance(objectives: jax.Array) -> jax.Array:
-    """[K, K] bool: [a, b] when a dominates b (no worse in every objective, better in one)."""
+def dominance(objectives: jax.Array, violation: jax.Array | None = None) -> jax.Array:
+    """[K, K] bool: [a, b] when a dominates b (no worse in every objective, better in one), or, with
+    `violation` [K], when a violates less, or as much and dominates."""
     le = jnp.all(objectives[:, None, :] <= objectives[None, :, :], axis=-1)
     lt = jnp.any(objectives[:, None, :] < objectives[None, :, :], axis=-1)
-    return le & lt
+    if violation is None:
+        return le & lt
+    less = violation[:, None] < violation[None, :]
+    return less | ((violation[:, None] == violation[None, :]) & le & lt)
 
 
-def nondominated_rank(objectives: jax.Array) -> jax.Array:
+def nondominated_rank(objectives: jax.Array, violation: jax.Array | None = None) -> jax.Array:
     """[K] int32 front index of each point (0: non-dominated), by peeling fronts off."""
-    dom = dominance(objectives)
+    dom = dominance(objectives, violation)
     k = objectives.shape[0]
 
     def body(carry):
@@ -86,8 +103,10 @@ def _tournament(key, state):
     k_pick, k_tie = jax.random.split(key)
     a, b = jax.random.randint(k_pick, (2, p), 0, p)
     fa, fb = state.objectives[a], state.objectives[b]
-    a_dom = jnp.all(fa <= fb, axis=1) & jnp.any(fa < fb, axis=1)
-    b_dom = jnp.all(fb <= fa, axis=1) & jnp.any(fb < fa, axis=1)
+    va, vb = state.violation[a], state.violation[b]
+    same = va == vb
+    a_dom = (va < vb) | (same & jnp.all(fa <= fb, axis=1) & jnp.any(fa < fb, axis=1))
+    b_dom = (vb < va) | (same & jnp.all(fb <= fa, axis=1) & jnp.any(fb < fa, axis=1))
     ca, cb = state.crowding[a], state.crowding[b]
     coin = jax.random.bernoulli(k_tie, 0.5, (p,))
     pick_a = a_dom | (~b_dom & ((ca > cb) | ((ca == cb) & coin)))
@@ -97,9 +116,9 @@ def _tournament(key, state):
 def init_state(key: jax.Array, ops: Operators, population_size: int) -> NSGA2State:
     k_init, key = jax.random.split(key)
     population = jax.vmap(ops.init)(jax.random.split(k_init, population_size), jnp.arange(population_size))
-    objectives = jax.vmap(ops.evaluate)(population)
-    rank = nondominated_rank(objectives)
-    return NSGA2State(population, objectives, rank, crowding_distance(objectives, rank), key, jnp.int32(0))
+    objectives, violation = ops.measure(population)
+    rank = nondominated_rank(objectives, violation)
+    return NSGA2State(population, objectives, violation, rank, crowding_distance(objectives, rank), key, jnp.int32(0))
 
 
 def step(state: NSGA2State, ops: Operators, crossover_rate: float) -> NSGA2State:
@@ -120,18 +139,20 @@ def step(state: NSGA2State, ops: Operators, crossover_rate: float) -> NSGA2State
     kids2 = jax.tree.map(pick, kids2, fathers)
     offspring = jax.tree.map(lambda x, y: jnp.concatenate([x, y]), kids1, kids2)
     offspring = jax.vmap(ops.mutate)(jax.random.split(k_mut, p), offspring)
-    off_obj = jax.vmap(ops.evaluate)(offspring)
+    off_obj, off_vio = ops.measure(offspring)
 
     pool = jax.tree.map(lambda x, y: jnp.concatenate([x, y]), state.population, offspring)
     pool_obj = jnp.concatenate([state.objectives, off_obj])
-    pool_rank = nondominated_rank(pool_obj)
+    pool_vio = jnp.concatenate([state.violation, off_vio])
+    pool_rank = nondominated_rank(pool_obj, pool_vio)
     pool_crowd = crowding_distance(pool_obj, pool_rank)
     keep = jnp.lexsort((-pool_crowd, pool_rank))[:p]
     population = jax.tree.map(lambda x: x[keep], pool)
-    objectives = pool_obj[keep]
+    objectives, violation = pool_obj[keep], pool_vio[keep]
     # Survivors keep their ranks (whole better fronts survive); crowding is recomputed among them.
     rank = pool_rank[keep]
-    return NSGA2State(population, objectives, rank, crowding_distance(objectives, rank), key, state.generation + 1)
+    crowding = crowding_distance(objectives, rank)
+    return NSGA2State(population, objectives, violation, rank, crowding, key, state.generation + 1)
 
 
 def front_record(state: NSGA2State, capacity: int) -> tuple[jax.Array, jax.Array]:

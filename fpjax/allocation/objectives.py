@@ -17,7 +17,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from fpjax.allocation.chromosome import Chromosome
+from fpjax.allocation.chromosome import Chromosome, air_of_position
 from fpjax.allocation.problem import AllocationProblem
 from fpjax.allocation.schedule import Schedule, schedule
 
@@ -195,3 +195,9 @@ def evaluate(problem: AllocationProblem, chrom: Chromosome, names: tuple[str, ..
     """[len(names)] all minimised: min_distance negated."""
     values = objective_values(problem, chrom, names)
     return jnp.stack([SIGN[name] * values[name] for name in names])
+
+
+def reach_violation(problem: AllocationProblem, chrom: Chromosome) -> jax.Array:
+    """[] int32: how many tool-paths the chromosome gives to an AIR that may not lay them."""
+    air = air_of_position(chrom.counts, problem.layer_sizes)
+    return jnp.sum(~problem.reachable[air, chrom.perm])

@@ -38,6 +38,7 @@ class AllocationProblem:
     transition: jax.Array  # [n] s
     idle_weight: jax.Array  # [n]
     base: jax.Array  # [n, 3] fixed base positions (zeros for mobile AIRs)
+    reachable: jax.Array  # [n, N] bool: AIR i may lay tool-path k (a fixed base: within its arm's reach)
     dt: jax.Array  # [] s: the time grid's step
     bbox_diagonal: jax.Array  # [] m: f_d when no two AIRs ever work at once
 
@@ -67,6 +68,7 @@ jax.tree_util.register_dataclass(
         "transition",
         "idle_weight",
         "base",
+        "reachable",
         "dt",
         "bbox_diagonal",
     ],
@@ -132,8 +134,11 @@ def prerequisite_index(instance: Instance) -> np.ndarray:
     return index
 
 
-def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float32) -> AllocationProblem:
-    """The arrays of Stage 1 for `instance` worked by `airs`."""
+def build_problem(
+    instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float32, reachable: np.ndarray | None = None
+) -> AllocationProblem:
+    """The arrays of Stage 1 for `instance` worked by `airs`; `reachable` [n, N] (default: all True) says
+    which AIR may lay which tool-path, a constraint (nsga2's constrained domination)."""
     if not airs:
         raise ValueError("at least one AIR is needed")
     fixed = [not a.mobile for a in airs]
@@ -165,6 +170,7 @@ def build_problem(instance: Instance, airs: tuple[AIRSpec, ...], dtype=jnp.float
         transition=f([a.transition_time for a in airs]),
         idle_weight=f([a.idle_weight for a in airs]),
         base=f([a.position if a.position is not None else (0.0, 0.0, 0.0) for a in airs]),
+        reachable=jnp.asarray(np.ones((len(airs), n), bool) if reachable is None else np.asarray(reachable, bool)),
         dt=f(time_step(instance, airs)),
         bbox_diagonal=f(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))),
     )

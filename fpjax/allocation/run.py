@@ -14,7 +14,7 @@ from fpjax.allocation import nsga2
 from fpjax.allocation.bounds import makespan_lower_bound
 from fpjax.allocation.chromosome import Chromosome, mutate, random_chromosome, sweep_chromosome, tcx
 from fpjax.allocation.indicators import nondominated
-from fpjax.allocation.objectives import SIGN, evaluate, objective_values
+from fpjax.allocation.objectives import SIGN, evaluate, objective_values, reach_violation
 from fpjax.allocation.problem import AllocationProblem, build_problem
 from fpjax.allocation.schedule import schedule
 from fpjax.allocation.select import choose
@@ -38,6 +38,7 @@ def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operat
         evaluate=lambda c: evaluate(problem, c, config.objectives),
         crossover=lambda key, a, b: tcx(key, a, b, sizes),
         mutate=lambda key, c: mutate(key, c, sizes, config.swap_rate, config.count_rate),
+        violation=lambda c: reach_violation(problem, c),
     )
 
 
@@ -56,7 +57,9 @@ def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array
 
 @partial(jax.jit, static_argnames=("names",))
 def _exact(problem: AllocationProblem, chrom: Chromosome, names: tuple[str, ...]):
-    return jax.vmap(lambda c: (objective_values(problem, c, names), schedule(problem, c)))(chrom)
+    return jax.vmap(lambda c: (objective_values(problem, c, names), schedule(problem, c), reach_violation(problem, c)))(
+        chrom
+    )
 
 
 @dataclass
@@ -68,6 +71,7 @@ class Solution:
     objectives: dict[str, float]
     sequences: list[list[str]]  # per AIR, tool-path ids in execution order
     schedule: list[dict]  # one row per tool-path: toolpath, air, start, finish, idle
+    out_of_reach: int = 0  # tool-paths given to an AIR that may not lay them (`reachable`)
 
 
 @dataclass
@@ -134,15 +138,22 @@ def _unique_rows(perm: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 
 def final_front(
-    instance: Instance, airs: tuple[AIRSpec, ...], config: Stage1Config, population: Chromosome
+    instance: Instance,
+    airs: tuple[AIRSpec, ...],
+    config: Stage1Config,
+    population: Chromosome,
+    reachable: np.ndarray | None = None,
 ) -> list[Solution]:
-    """The distinct non-dominated chromosomes of a final population, every number in float64."""
-    problem64 = build_problem(instance, airs, dtype=jnp.float64)
+    """The distinct non-dominated chromosomes of a final population, every number in float64; with
+    `reachable`, only those that violate it least (none, once the search found a feasible one)."""
+    problem64 = build_problem(instance, airs, dtype=jnp.float64, reachable=reachable)
     # The whole population (a fixed shape: compiled once), then its distinct chromosomes.
-    values, sched = jax.device_get(_exact(problem64, population, config.objectives))
+    values, sched, violation = jax.device_get(_exact(problem64, population, config.objectives))
     perm, counts = np.asarray(population.perm), np.asarray(population.counts)
     keep = _unique_rows(perm, counts)
-    perm, counts = perm[keep], counts[keep]
+    violation = np.asarray(violation)
+    keep = keep[violation[keep] == violation[keep].min()]
+    perm, counts, out_of_reach = perm[keep], counts[keep], int(violation[keep].min())
     values = {k: np.asarray(v)[keep] for k, v in values.items()}
     sched = jax.tree.map(lambda x: np.asarray(x)[keep], sched)
     minimised = np.stack([SIGN[k] * values[k] for k in config.objectives], axis=1)
@@ -163,22 +174,28 @@ def final_front(
             }
             for q in range(len(ids))
         ]
-        solutions.append(Solution(perm[p], counts[p], {k: float(values[k][p]) for k in config.objectives}, seqs, rows))
+        objectives = {k: float(values[k][p]) for k in config.objectives}
+        solutions.append(Solution(perm[p], counts[p], objectives, seqs, rows, out_of_reach))
     return solutions
 
 
 def allocate(
-    instance: Instance, airs: tuple[AIRSpec, ...], config: Stage1Config | None = None, progress: bool = False
+    instance: Instance,
+    airs: tuple[AIRSpec, ...],
+    config: Stage1Config | None = None,
+    progress: bool = False,
+    reachable: np.ndarray | None = None,
 ) -> AllocationResult:
-    """Stage 1: the Pareto front of allocations of `instance` to `airs`, and the chosen solution."""
+    """Stage 1: the Pareto front of allocations of `instance` to `airs`, and the chosen solution.
+    `reachable` [n, N] bool: which AIR may lay which tool-path (a constraint; see `fixed_base_reach`)."""
     config = config or Stage1Config()
     if "reachability" in config.objectives and any(a.mobile for a in airs):
         raise ValueError("the objective reachability needs fixed bases for every AIR")
     dtype = jnp.float32 if config.precision == "float32" else jnp.float64
-    problem = build_problem(instance, airs, dtype=dtype)
+    problem = build_problem(instance, airs, dtype=dtype, reachable=reachable)
     state, (history, history_mask), timing = run_nsga2(problem, config, (config.seed,), progress=progress)
     population = jax.tree.map(lambda x: x[0], state.population)
-    solutions = final_front(instance, airs, config, population)
+    solutions = final_front(instance, airs, config, population, reachable)
     values = {k: np.array([s.objectives[k] for s in solutions]) for k in config.objectives}
     minimised = np.stack([SIGN[k] * values[k] for k in config.objectives], axis=1)
     return AllocationResult(

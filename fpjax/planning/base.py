@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
 
+from fpjax.kinematics.reach import REACH_FRACTION, within_reach
 from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
@@ -57,7 +58,8 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
     where the roller needs it, approaching along -n or leant `LEAN_DEG` towards the vertical; elbow
     forward and back), each with the roller's axis in four directions (the orientation constraints pick
     one), then the fixed reaching pose."""
-    shoulder0, a, b, tool = problem.arm_segments
+    arm = problem.arm
+    shoulder0, a, b, tool = arm.shoulder, arm.upper, arm.forearm, arm.tool
     c, s = np.cos(base[2]), np.sin(base[2])
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     shoulder = np.array([base[0], base[1], base_z]) + rot @ shoulder0
@@ -165,9 +167,15 @@ class BasePlacer:
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
-    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr):
+    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, fraction=REACH_FRACTION):
         """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
-        waypoint is tried inside the placing margins first, then within the full joint limits."""
+        waypoint is tried inside the placing margins first, then within the full joint limits. A base
+        from which some waypoint's wrist arc lies outside `fraction` of the arm's reach is skipped at once
+        (at fraction 1 no joint angles reach it; at the default, the arm would work at its limits)."""
+        problem = self.problem
+        frames = problem.reach_targets(wp, nm, dr)
+        if not within_reach(problem.arm, base, base_z, frames, np.radians(problem.limits.pitch_deg), fraction):
+            return None, 0
         s = self.solver
         full_lower, full_upper = self.problem.bounds(base, base_free=False)
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
@@ -202,7 +210,7 @@ class BasePlacer:
         s = self.solver
         lower, upper = self.problem.bounds(base_prev, base_free=True)
         params = s.params(
-            wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others, w_joint=0.0, w_base=1.0, reach=(wp, nm)
+            wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others, w_joint=0.0, w_base=1.0, reach=(wp, nm, dr)
         )
         guess = base_guess(self.center, wp.mean(axis=0))
         for mean_base in (base_prev, guess):
@@ -227,7 +235,7 @@ class BasePlacer:
         ring = sorted(ring, key=lambda b: np.linalg.norm(b[:2] - base_prev[:2]))
         loose_lower, loose_upper = self.problem.bounds(base_prev, base_free=True, placing=False)
         loose = params._replace(w_reach=jnp.asarray(0.0))
-        for lo, hi, prm in ((lower, upper, params), (loose_lower, loose_upper, loose)):
+        for lo, hi, prm, fraction in ((lower, upper, params, REACH_FRACTION), (loose_lower, loose_upper, loose, 1.0)):
             for b in ring:
                 for q in arm_guesses(self.problem, b, base_z, wp[0], nm[0], q_prev)[1:2]:
                     sol = s.solve_step(jnp.asarray(np.concatenate([b, q, [1.0]])), lo, hi, prm)
@@ -235,7 +243,7 @@ class BasePlacer:
                     if not feasible(sol):
                         continue
                     x = np.asarray(sol.x)
-                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr)
+                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr, fraction)
                     tried += n
                     if path is not None:
                         return self._result(path, x, tried)

@@ -40,7 +40,7 @@ class PlanResult:
     waypoint_of: list[list[tuple[int, int] | None]]  # [T][n]: (tool-path, m) of active AIRs
     base_z: np.ndarray  # [n]
     failures: list[dict] = field(default_factory=list)  # unreached waypoints: step, air, toolpath, waypoint
-    seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps, total
+    seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps (placing: the first waypoints'), total
     placements: int = 0  # tool-paths whose base was placed (first waypoints)
 
     @property
@@ -161,7 +161,7 @@ class Planner:
         T = len(tl.times) if max_steps is None else min(max_steps, len(tl.times))
         bases, joints = np.zeros((T, n, 3)), np.zeros((T, n, N_JOINTS))
         waypoint_of = []
-        done_paths, placements = 0, 0
+        done_paths, placements, placing = 0, 0, 0.0
         for step, visits in enumerate(tl.visits[:T]):
             row = [None] * n
             for v in visits:
@@ -170,7 +170,9 @@ class Planner:
                 done_paths += v.last
                 if v.first:
                     placements += 1
+                    t_place = time.perf_counter()
                     got = place(i, k, x[i, :N_BASE], x[i, N_BASE : N_BASE + N_JOINTS])
+                    placing += time.perf_counter() - t_place
                     xi, ok = got.x, got.found
                     if ok:
                         xi = path_plan[i][0]
@@ -186,7 +188,7 @@ class Planner:
                 progress(done_paths)
         bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
         t_end = time.perf_counter()
-        seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "total": t_end - t0}
+        seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "placing": placing, "total": t_end - t0}
         return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements)
 
     def _follow(self, i, k, m, x_prev, planned, base_z, others, w, nm, d):

@@ -14,8 +14,8 @@ base pinned there (the lexicographic order of MODEL.md). Constraints g(x) <= 0 a
 
     h: P^ee - o (3), sin(yaw error), sin(roll error)                             [20, 21]
     g: D_min - D, D - D_max; cos(45 deg) - z_R . z_S (the approach angle)         [19, 21]
-       clearance margins: self pairs [16], other AIRs' spheres at this step [15], the part (no roller),
-       obstacles, the floor (no base) [17], the base outside the fixture's footprint (scene.py);
+       clearance margins: self pairs [16], other AIRs' spheres at this step [15], the part (no roller, no
+       base), obstacles, the floor (no base) [17], the base box outside the fixture's footprint (scene.py);
        while a base is being placed, every waypoint of its tool-path within the arm's reach (`reach_rows`)
     joint limits [22] and the base's workspace are the box bounds.
 
@@ -31,20 +31,19 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.reach import REACH_FRACTION, ArmReach, arc_frames, wrist_range
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.spheres import cross_clearances, self_clearances, world_centers
 from fpjax.kinematics.transforms import planar_pose
-from fpjax.planning.scene import Scene, base_half_diagonal
+from fpjax.planning.scene import Scene, base_corners
 
 BASE_TRANSLATION_CAP = 1.0  # m: the base translation that counts as 1 in Eq. 14
 BASE_YAW_CAP = 1.0  # rad: the base turn that counts as 1 in Eq. 14
 PLACING_JOINT_MARGIN = 0.25  # rad
-REACH_FRACTION = 0.97  # of the shoulder-to-wrist length, for every waypoint of a tool-path being placed
 CLEARANCE_MARGIN = 0.005  # m the solver keeps between spheres, and from the floor and points
 FIELD_MARGIN = (
     0.005  # m more against the part and obstacles: with CLEARANCE_MARGIN above the field's error (6.5 mm measured)
@@ -81,7 +80,7 @@ class StepParams(NamedTuple):
     others_radii: object  # [O]
     w_joint: object  # [] weight of Eq. 13
     w_base: object  # [] weight of Eq. 14
-    reach_targets: object  # [R, 3] wrist positions the base must reach (the tool-path's, at a first waypoint)
+    reach_targets: object  # [R, 3, 3] wrist arcs the base must reach (the tool-path's, at a first waypoint)
     w_reach: object  # [] 1: keep those within reach (a base being placed), 0: ignore them
 
 
@@ -102,48 +101,31 @@ class StepProblem:
         return N_BASE + N_JOINTS + 1
 
     @cached_property
-    def arm_segments(self) -> tuple[np.ndarray, float, float, float]:
-        """(shoulder position in the base_top frame, shoulder-to-elbow, elbow-to-wrist, wrist-to-roller length)
-        at the zero pose of a 6R arm whose shoulder is joint 2's child link, elbow joint 3's and wrist
-        joint 5's."""
-        chain = self.robot.chain
-        children = [j + 1 for j in chain.movable]
-        shoulder, elbow, wrist = children[1], children[2], children[4]
-        with jax.ensure_compile_time_eval():  # a constant of the robot, even when first asked inside jit
-            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
-        lengths = [
-            np.linalg.norm(p[elbow] - p[shoulder]),
-            np.linalg.norm(p[wrist] - p[elbow]),
-            np.linalg.norm(p[-1] - p[wrist]),
-        ]
-        return (p[shoulder], *(float(v) for v in lengths))
+    def arm(self) -> ArmReach:
+        return ArmReach.of(self.robot)
 
     @cached_property
-    def arm_lengths(self) -> tuple[int, float, float, float]:
-        """(shoulder link index, nearest and farthest shoulder-to-wrist distance, wrist-to-roller length):
-        the nearest from the elbow's joint limit (law of cosines)."""
-        chain = self.robot.chain
-        _, a, b, tool = self.arm_segments
-        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
-        nearest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend))
-        return chain.movable[1] + 1, float(nearest), a + b, tool
+    def shoulder_link(self) -> int:
+        return self.robot.chain.movable[1] + 1
 
-    def reach_targets(self, waypoints, normals) -> np.ndarray:
-        """[M, 3]: where the wrist is when the roller sits on each waypoint, pressed to mid-range, approaching
-        along -n."""
-        tool = self.arm_lengths[3]
-        lift = self.robot.roller_radius - 0.5 * sum(self.limits.deformation) + tool
-        return np.asarray(waypoints) + lift * np.asarray(normals)
+    def reach_targets(self, waypoints, normals, directions) -> np.ndarray:
+        """[M, 3, 3]: the wrist arc of each waypoint (kinematics/reach.py), the roller pressed to mid-range."""
+        lift = self.robot.roller_radius - 0.5 * sum(self.limits.deformation)
+        return arc_frames(waypoints, normals, directions, lift)
 
     def reach_rows(self, T, p: StepParams):
-        """2 R rows: each wrist target between the folded and the stretched arm, with margins."""
-        shoulder, nearest, farthest, _ = self.arm_lengths
-        d = jnp.sqrt(jnp.sum((p.reach_targets - T[shoulder, :3, 3]) ** 2, axis=-1) + 1e-18)
-        return p.w_reach * jnp.concatenate([d - REACH_FRACTION * farthest, nearest / REACH_FRACTION - d])
+        """2 R rows: some point of each waypoint's wrist arc between the folded and the stretched arm, with
+        margins, the pitch kept `ANGLE_MARGIN` inside the approach limit."""
+        arm = self.arm
+        pitch = np.radians(self.limits.pitch_deg) - ANGLE_MARGIN
+        near, far = wrist_range(T[self.shoulder_link, :3, 3], p.reach_targets, arm.tool, pitch, xp=jnp)
+        return p.w_reach * jnp.concatenate([near - REACH_FRACTION * arm.farthest, arm.nearest / REACH_FRACTION - far])
 
     def _masks(self):
+        """(spheres checked against the part: not the roller, which presses on it, nor the base, which the
+        fixture keeps off the footprint; spheres checked against the floor: not the base)."""
         names = np.array(self.robot.spheres.link_names)
-        return names != "roller", names != "base_top"
+        return (names != "roller") & (names != "base_top"), names != "base_top"
 
     def transforms(self, x, base_z):
         root = planar_pose(x[0], x[1], x[2], base_z)
@@ -191,7 +173,7 @@ class StepProblem:
         )
         centers = world_centers(sp, T)
         radii = jnp.asarray(sp.radii)
-        not_roller, not_base = self._masks()
+        on_part, not_base = self._masks()
         margin = CLEARANCE_MARGIN
         parts = [
             motion_joint,
@@ -199,7 +181,7 @@ class StepProblem:
             roller,
             margin - self_clearances(sp, centers),
             margin - cross_clearances(centers, radii, p.others, p.others_radii).ravel(),
-            margin + FIELD_MARGIN - sc.part_field.clearances(centers[not_roller], radii[not_roller]),
+            margin + FIELD_MARGIN - sc.part_field.clearances(centers[on_part], radii[on_part]),
             margin - (centers[not_base, 2] - radii[not_base] - sc.floor_z),
             self._footprint(x),
             self.reach_rows(T, p),
@@ -211,11 +193,11 @@ class StepProblem:
     def inequality_names(self, n_others: int, reach_count: int) -> list[str]:
         """The name of every row of `inequality` (others: how many spheres of other AIRs)."""
         sp = self.robot.spheres
-        not_roller, not_base = self._masks()
+        on_part, not_base = self._masks()
         names = ["joint_motion"] * (2 * N_JOINTS) + ["base_motion"] * 2
         names += ["deformation_min", "deformation_max", "approach"]
         names += ["self_clearance"] * len(sp.self_pairs) + ["air_clearance"] * (len(sp.radii) * n_others)
-        names += ["part_clearance"] * int(not_roller.sum()) + ["floor_clearance"] * int(not_base.sum())
+        names += ["part_clearance"] * int(on_part.sum()) + ["floor_clearance"] * int(not_base.sum())
         names += ["fixture_clearance"] + ["reach"] * (2 * reach_count)
         if self.scene.obstacle_field is not None:
             names += ["obstacle_clearance"] * len(sp.radii)
@@ -224,10 +206,14 @@ class StepProblem:
     EQUALITY_NAMES = ("position_x", "position_y", "position_z", "yaw_error", "roll_error")
 
     def _footprint(self, x):
-        """The base beyond one of the footprint hull's edges by its half-diagonal (a convex keep-out)."""
+        """The base box beyond one of the footprint hull's edges: the largest, over the edges, of the
+        corners' smallest distance past it (a convex keep-out; exact for a box facing an edge)."""
         h = jnp.asarray(self.scene.footprint)
-        outside = jnp.max(h[:, 0] * x[0] + h[:, 1] * x[1] - h[:, 2])
-        return jnp.atleast_1d(base_half_diagonal(self.robot.spheres) + CLEARANCE_MARGIN - outside)
+        c, s = jnp.cos(x[2]), jnp.sin(x[2])
+        local = jnp.asarray(base_corners(self.robot.base_size))
+        corners = x[:2] + local @ jnp.array([[c, s], [-s, c]])
+        past = corners @ h[:, :2].T - h[:, 2]  # [corner, edge]
+        return jnp.atleast_1d(CLEARANCE_MARGIN - jnp.max(jnp.min(past, axis=0)))
 
     def bounds(self, base, base_free: bool, placing: bool | None = None):
         """lower, upper [n]: joint limits; the base pinned at `base` or free in the workspace. While a base is

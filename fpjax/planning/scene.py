@@ -1,12 +1,14 @@
 """What the robots must not touch, and where their bases may stand (MODEL.md, Stage 2, [17]).
 
 - The part: its surface sampled every `PART_SAMPLE_SPACING` (the built-ins' meshes; an instance file
-  without a mesh: its tool-paths' tow bands), every sphere but the roller's (it presses on the part).
+  without a mesh: its tool-paths' tow bands), every sphere but the roller's (it presses on the part) and
+  the base's (the fixture keeps the whole base box off the part's footprint, which holds the part).
 - Obstacles: the instance's `environment` points, every sphere.
 - The floor z = 0, every sphere but the base's (it stands on it).
-- The fixture: the part stands on a support that fills its footprint down to the floor, so a base stays
-  outside the footprint's convex hull (in x, y) by its own half-diagonal. This is our choice where the
-  paper is silent: it keeps mobile bases from parking under the part.
+- The fixture: the part stands on a support that fills its footprint down to the floor, so a base's box
+  (its URDF collision box, at its pose's yaw) stays outside the footprint's convex hull (in x, y): all four
+  corners beyond one of the hull's edges. This is our choice where the paper is silent: it keeps mobile
+  bases from parking under the part, and a base may stand with a face against the part's edge.
 Mobile bases move in the footprint's bounding box grown by `reach` (no farther: the part is out of reach
 beyond it).
 """
@@ -37,11 +39,10 @@ class Scene:
     floor_z: float = 0.0
 
 
-def base_half_diagonal(spheres) -> float:
-    """The base spheres' (link `base_top`) reach in x, y from the base's centre: how far a base stays
-    outside the fixture's footprint."""
-    is_base = np.array(spheres.link_names) == "base_top"
-    return float(np.max(np.linalg.norm(spheres.centers[is_base, :2], axis=1) + spheres.radii[is_base], initial=0.0))
+def base_corners(base_size) -> np.ndarray:
+    """[4, 2]: the corners of the base's box (x, y) in its own frame, centred on `base_top`."""
+    hx, hy = 0.5 * float(base_size[0]), 0.5 * float(base_size[1])
+    return np.array([[hx, hy], [hx, -hy], [-hx, hy], [-hx, -hy]])
 
 
 def sample_mesh(mesh: trimesh.Trimesh, spacing: float = PART_SAMPLE_SPACING) -> np.ndarray:

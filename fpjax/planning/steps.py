@@ -59,10 +59,11 @@ class StepSolver:
     def params(
         self, waypoint, normal, direction, q_prev, base_prev, base_z, others, w_joint=1.0, w_base=0.0, reach=None
     ):
-        """`reach`: (waypoints, normals) [M, 3] of the tool-path whose base is being placed, or None."""
+        """`reach`: (waypoints, normals, directions) [M, 3] of the tool-path whose base is being placed, or None."""
         radii = self.problem.robot.spheres.radii
         if reach is None:
-            targets, w_reach = np.zeros((self.reach_count, 3)), 0.0
+            # rows switched off; a proper frame (centre 0, n = z, e = x) keeps their gradients finite
+            targets, w_reach = np.tile(np.array([[0.0, 0, 0], [0, 0, 1], [1, 0, 0]]), (self.reach_count, 1, 1)), 0.0
         else:
             t = self.problem.reach_targets(*reach)
             targets, w_reach = t[np.minimum(np.arange(self.reach_count), len(t) - 1)], 1.0

@@ -18,7 +18,6 @@ from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.transforms import planar_pose
 from fpjax.planning.problem import DEFAULT_LIMITS, Limits
-from fpjax.planning.scene import base_half_diagonal
 
 BASE_TOLERANCE = 1e-9  # m and rad: a base that must hold still moves less than this
 
@@ -87,7 +86,7 @@ def validate(
     T, n = joints.shape[:2]
     sp = robot.spheres
     names = np.array(sp.link_names)
-    not_roller, not_base = names != "roller", names != "base_top"
+    on_part, not_base = (names != "roller") & (names != "base_top"), names != "base_top"
     radii = sp.radii
     roots = np.array(planar_pose(bases[..., 0], bases[..., 1], bases[..., 2], 0.0))
     roots[..., 2, 3] = base_z[None, :]
@@ -109,7 +108,8 @@ def validate(
                 row["waypoint"] = where
             violations.append(row)
 
-    half = base_half_diagonal(sp)
+    box = 0.5 * np.array(robot.base_size[:2])
+    corners = box * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])
     lo_q, hi_q = robot.lower, robot.upper
     d_lo, d_hi = limits.deformation
     current_path = [None] * n
@@ -146,14 +146,17 @@ def validate(
             for j in range(i + 1, n):
                 gap = np.linalg.norm(c[:, None] - centers[step, j][None], axis=2) - radii[:, None] - radii[None, :]
                 record("air_clearance", float(gap.min()), 0.0, "min", step, i)
-            dist, _ = part_tree.query(c[not_roller])
-            record("part_clearance", float(np.min(dist - radii[not_roller])), 0.0, "min", step, i)
+            dist, _ = part_tree.query(c[on_part])
+            record("part_clearance", float(np.min(dist - radii[on_part])), 0.0, "min", step, i)
             if obstacle_tree is not None:
                 dist, _ = obstacle_tree.query(c)
                 record("obstacle_clearance", float(np.min(dist - radii)), 0.0, "min", step, i)
             record("floor_clearance", float(np.min(c[not_base, 2] - radii[not_base])), 0.0, "min", step, i)
-            outside = float(np.max(footprint[:, :2] @ bases[step, i, :2] - footprint[:, 2]))
-            record("fixture_clearance", outside - half, 0.0, "min", step, i)
+            x, y, yaw = bases[step, i]
+            turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+            world = np.array([x, y]) + corners @ turn.T
+            past = world @ footprint[:, :2].T - footprint[:, 2]  # [corner, edge]: > 0 beyond that edge
+            record("fixture_clearance", float(np.max(np.min(past, axis=0))), 0.0, "min", step, i)
     worst = {k: float(v) for k, v in worst.items()}
     checked = {"steps": int(T), "airs": int(n), "active_poses": sum(v is not None for row in waypoint_of for v in row)}
     return Report(not violations, worst, violations, checked)

@@ -3,37 +3,33 @@ comment: spheres in link frames (m); self_collision_ignore found by python -m fp
   fpjax-6dof --samples 20000 --seed 0 (adjacent bodies are never checked)
 collision_spheres:
   base_top:
-  - center: [0.1, 0.1, -0.075]
-    radius: 0.145
-  - center: [0.1, -0.1, -0.075]
-    radius: 0.145
-  - center: [-0.1, 0.1, -0.075]
-    radius: 0.145
-  - center: [-0.1, -0.1, -0.075]
-    radius: 0.145
-  - center: [0.1, 0.1, -0.225]
-    radius: 0.145
-  - center: [0.1, -0.1, -0.225]
-    radius: 0.145
-  - center: [-0.1, 0.1, -0.225]
-    radius: 0.145
-  - center: [-0.1, -0.1, -0.225]
-    radius: 0.145
+  - center: [0.1, 0.1, -0.15]
+    radius: 0.15
+  - center: [0.1, -0.1, -0.15]
+    radius: 0.15
+  - center: [-0.1, 0.1, -0.15]
+    radius: 0.15
+  - center: [-0.1, -0.1, -0.15]
+    radius: 0.15
   link_1:
-  - center: [0.0, 0.0, 0.25]
-    radius: 0.13
+  - center: [0.0, 0.0, 0.06]
+    radius: 0.12
   link_2:
-  - center: [0.0, 0.0, 0.14]
+  - center: [0.0, 0.0, 0.12]
     radius: 0.1
-  - center: [0.0, 0.0, 0.41]
+  - center: [0.0, 0.0, 0.35]
+    radius: 0.1
+  - center: [0.0, 0.0, 0.58]
     radius: 0.1
   link_3:
   - center: [0.0, 0.0, 0.0]
     radius: 0.1
+  - center: [0.0, 0.0, 0.14]
+    radius: 0.085
   link_4:
-  - center: [0.0, 0.0, 0.0]
+  - center: [0.0, 0.0, 0.05]
     radius: 0.08
-  - center: [0.0, 0.0, 0.15]
+  - center: [0.0, 0.0, 0.21]
     radius: 0.08
   link_5:
   - center: [0.0, 0.0, 0.0]
@@ -51,7 +47,7 @@ collision_spheres:
   - center: [0.0, 0.03, 0.0]
     radius: 0.05
 self_collision_ignore:
-  base_top: [link_2, link_3]
+  base_top: [head, link_3, link_4, link_5, roller]
   head: [link_1, link_2, link_3, link_4]
   link_1: [link_3, link_4, link_5, roller]
   link_2: [link_4, link_5, roller]

@@ -104,7 +104,8 @@ def plot_robot(robot: Robot, path: str, q=None, title: str | None = None, sphere
     bx, by, bz = robot.base_size
     side.add_patch(plt.Rectangle((-bx / 2, -bz), bx, bz, color="tab:gray", alpha=0.3))
     side.set_aspect("equal")
-    side.set_xlim(-1.0, 1.0)
+    reach = np.abs(centers[:, 0]).max() + robot.spheres.radii.max() + 0.05
+    side.set_xlim(-max(1.0, reach), max(1.0, reach))  # symmetric, the whole arm in view
     side.set_xlabel("x [m]")
     side.set_ylabel("z above base_top [m]")
     side.set_title("side view (x-z)")

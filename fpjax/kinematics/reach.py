@@ -1,0 +1,122 @@
+"""How far the arm reaches: a cheap, exact-in-geometry test of whether a base can lay a waypoint.
+
+A 6R arm with a spherical wrist (fpjax-6dof, and any arm whose joints 2, 3 and 5 are its shoulder,
+elbow and wrist) puts its wrist anywhere between a nearest and a farthest distance from the shoulder:
+the farthest with the arm stretched, the nearest with the elbow at its joint limit (law of cosines).
+The roller's centre sits `tool` beyond the wrist along the approach vector z_R. On a waypoint with
+normal n and laying direction x_S, the roller's axis y_R is fixed (n x x_S, Eq. 21) and z_R may only
+pitch about it, up to the approach limit from -n: so the wrist lies on an arc of radius `tool` about the
+roller's centre, in the plane normal to y_R. A base reaches the waypoint (ignoring collisions and the other
+joints' limits) when some point of that arc is within the annulus about the shoulder.
+
+`wrist_range` gives the nearest and farthest point of the arc from the shoulder in closed form, for numpy
+(Stage 1's reach mask for fixed bases) and jax (Stage 2's reach rows while a base is placed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import numpy as np
+
+from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.robots import Robot
+from fpjax.kinematics.roller import laying_directions
+
+REACH_FRACTION = 0.97  # of the arm's stretch (and 1/0.97 of its fold) that planning counts on
+
+
+@dataclass(frozen=True)
+class ArmReach:
+    shoulder: np.ndarray  # [3] the shoulder in the base_top frame at the zero pose (on joint 1's axis here)
+    upper: float  # m shoulder to elbow
+    forearm: float  # m elbow to wrist
+    tool: float  # m wrist to the roller's centre
+    nearest: float  # m shoulder to wrist, the elbow at its limit
+    farthest: float  # m shoulder to wrist, stretched
+
+    @classmethod
+    def of(cls, robot: Robot) -> ArmReach:
+        """From the zero pose: the shoulder is joint 2's child link, the elbow joint 3's, the wrist joint 5's."""
+        chain = robot.chain
+        children = [j + 1 for j in chain.movable]
+        shoulder, elbow, wrist = children[1], children[2], children[4]
+        with jax.ensure_compile_time_eval():  # a constant of the robot, even when first asked inside jit
+            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
+        a = float(np.linalg.norm(p[elbow] - p[shoulder]))
+        b = float(np.linalg.norm(p[wrist] - p[elbow]))
+        tool = float(np.linalg.norm(p[-1] - p[wrist]))
+        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
+        nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend)))
+        return cls(p[shoulder], a, b, tool, nearest, a + b)
+
+
+def arc_frames(waypoints, normals, directions, lift: float) -> np.ndarray:
+    """[M, 3, 3]: per waypoint (the roller's centre, n, e) with e = y_R x n: the wrist arc is
+    centre + tool (cos(phi) n + sin(phi) e), |phi| <= the approach limit. `lift`: the centre's height
+    above the waypoint along n (radius less the deformation)."""
+    w, n, d = (np.asarray(v, np.float64) for v in (waypoints, normals, directions))
+    y = np.cross(n, d)
+    y /= np.linalg.norm(y, axis=-1, keepdims=True)
+    e = np.cross(y, n)
+    return np.stack([w + lift * n, n, e], axis=-2)
+
+
+def wrist_range(shoulder, frames, tool: float, max_pitch: float, xp=np):
+    """(nearest, farthest) distance from `shoulder` [..., 3] to the wrist arcs of `frames` [..., 3, 3]."""
+    s = shoulder - frames[..., 0, :]
+    a = xp.sum(s * frames[..., 1, :], axis=-1)
+    b = xp.sum(s * frames[..., 2, :], axis=-1)
+    s2 = xp.sum(s * s, axis=-1)
+    theta = xp.arctan2(b, a)  # where the shoulder is seen in the arc's plane, from n
+
+    def dist(phi):
+        return xp.sqrt(xp.maximum(s2 + tool * tool - 2 * tool * (a * xp.cos(phi) + b * xp.sin(phi)), 0.0) + 1e-18)
+
+    away = xp.arctan2(-b, -a)
+    near = dist(xp.clip(theta, -max_pitch, max_pitch))
+    far = xp.maximum(xp.maximum(dist(-max_pitch), dist(max_pitch)), dist(xp.clip(away, -max_pitch, max_pitch)))
+    return near, far
+
+
+def within_reach(arm: ArmReach, base, base_z: float, frames, max_pitch: float, fraction: float = 1.0) -> bool:
+    """Whether every wrist arc of `frames` [M, 3, 3] lies partly within `fraction` of the arm's stretch and
+    fold from a base at pose `base` (x, y, yaw) with base_top at height base_z. At fraction 1 a False is
+    certain: no joint angles reach that tool-path from there."""
+    c, s = np.cos(base[2]), np.sin(base[2])
+    sx, sy, sz = arm.shoulder
+    shoulder = np.array([base[0] + c * sx - s * sy, base[1] + s * sx + c * sy, base_z + sz])
+    near, far = wrist_range(shoulder, frames, arm.tool, max_pitch)
+    return bool(np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction)))
+
+
+def reachable_toolpaths(
+    instance, robot: Robot, base_top, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
+) -> np.ndarray:
+    """[N] bool: every waypoint of the tool-path within reach of an arm whose base_top is at `base_top`
+    (x, y, z; any yaw: joint 1 turns the arm), by `fraction` of its stretch and fold."""
+    arm = ArmReach.of(robot)
+    lift = robot.roller_radius if lift is None else lift
+    shoulder = np.asarray(base_top, np.float64) + np.array([0.0, 0.0, arm.shoulder[2]])
+    out = np.zeros(instance.n_paths, bool)
+    for k in range(instance.n_paths):
+        m = int(instance.waypoint_mask[k].sum())
+        w, n = instance.waypoints[k, :m], instance.normals[k, :m]
+        frames = arc_frames(w, n, laying_directions(w, n), lift)
+        near, far = wrist_range(shoulder, frames, arm.tool, np.radians(max_pitch_deg))
+        out[k] = bool(np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction)))
+    return out
+
+
+def fixed_base_reach(instance, robot: Robot, bases) -> tuple[np.ndarray, list[str]]:
+    """Stage 1's constraint for fixed bases: ([n, N] bool, AIR i may lay tool-path k; the ids of the
+    tool-paths no base reaches). Those are left open to every AIR (no allocation could honour them; Stage 2
+    names them as unreached). An instance without normals constrains nothing."""
+    n = len(bases)
+    if instance.normals is None:
+        return np.ones((n, instance.n_paths), bool), []
+    mask = np.stack([reachable_toolpaths(instance, robot, b) for b in bases])
+    nobody = ~mask.any(axis=0)
+    mask[:, nobody] = True
+    return mask, [instance.ids[k] for k in np.flatnonzero(nobody)]

@@ -1,0 +1,83 @@
+"""The arm's reach (fpjax/kinematics/reach.py) against brute-force sampling and a hand-worked case, and
+Stage 1's fixed-base constraint built from it."""
+
+import numpy as np
+import pytest
+
+from fpjax.instance import ToolPath, build_instance
+from fpjax.kinematics.reach import (
+    REACH_FRACTION,
+    ArmReach,
+    arc_frames,
+    fixed_base_reach,
+    reachable_toolpaths,
+    wrist_range,
+)
+from fpjax.kinematics.robots import load_robot
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("fpjax-6dof", None)
+
+
+def test_arm_lengths_from_the_urdf(robot):
+    arm = ArmReach.of(robot)
+    # docs/robot.md: shoulder 0.1 m above base_top, 0.7 m upper arm, 0.6 m forearm, 0.34 m wrist to roller;
+    # the elbow's +-105 deg limit folds it to sqrt(0.7^2 + 0.6^2 - 2 0.7 0.6 cos 75 deg).
+    np.testing.assert_allclose(arm.shoulder, [0, 0, 0.1], atol=1e-12)
+    np.testing.assert_allclose([arm.upper, arm.forearm, arm.tool, arm.farthest], [0.7, 0.6, 0.34, 1.3], atol=1e-12)
+    assert arm.nearest == pytest.approx(
+        np.sqrt(0.85 - 0.84 * np.cos(np.radians(75))), abs=1e-9
+    )  # the URDF's limit is 105 deg to 10 digits
+
+
+def test_wrist_range_equals_brute_force_over_the_arc():
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    d = rng.normal(size=(50, 3))
+    d -= np.sum(d * n, axis=1, keepdims=True) * n
+    w = rng.uniform(-1, 1, size=(50, 3))
+    shoulder = rng.uniform(-1, 1, size=(50, 3))
+    frames = arc_frames(w, n, d, 0.05)
+    near, far = wrist_range(shoulder, frames, 0.34, np.radians(45))
+    # Brute force: rotate -n about y_R = n x d by every pitch, the wrist 0.34 m back along z_R.
+    y = np.cross(n, d)
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    dist = []
+    for phi in np.radians(np.linspace(-45, 45, 20001)):
+        z = -n * np.cos(phi) + np.cross(y, -n) * np.sin(phi)
+        dist.append(np.linalg.norm(w + 0.05 * n - 0.34 * z - shoulder, axis=1))
+    dist = np.array(dist)
+    np.testing.assert_allclose(near, dist.min(axis=0), atol=1e-8)
+    np.testing.assert_allclose(far, dist.max(axis=0), atol=1e-8)
+
+
+def _line(x):
+    """One tool-path on the floor at distance x from the origin, laid along +y, normal up."""
+    w = np.array([[x, -0.05, 0.0], [x, 0.0, 0.0], [x, 0.05, 0.0]])
+    return ToolPath(f"x{x}", w, np.tile([0.0, 0.0, 1.0], (3, 1)), prerequisites=())
+
+
+def test_reach_of_a_line_on_the_floor_hand_worked(robot):
+    # Base top at the origin, shoulder at z = 0.1. The roller's centre is 0.05 m above the line; pitching
+    # about the roller's axis (x) swings the wrist, 0.34 m from it, in the y-z plane. The nearest point of
+    # that arc to the shoulder is the upright wrist at (x, 0, 0.39) at the middle waypoint: reachable while
+    # sqrt(x^2 + 0.29^2) <= 0.97 * 1.3 m.
+    far_limit = np.sqrt((REACH_FRACTION * 1.3) ** 2 - 0.29**2)
+    inst = build_instance("lines", [[_line(far_limit - 0.01), _line(far_limit + 0.01)]])
+    got = reachable_toolpaths(inst, robot, (0.0, 0.0, 0.0))
+    assert got.tolist() == [True, False]
+
+
+def test_fixed_base_mask_leaves_tool_paths_nobody_reaches_open(robot):
+    inst = build_instance("lines", [[_line(1.0), _line(-1.0), _line(5.0)]])
+    mask, nobody = fixed_base_reach(inst, robot, [(0.0, 0.0, 0.0), (-0.2, 0.0, 0.0)])
+    assert nobody == ["x5.0"]
+    # Base 1 reaches both lines (1.04 m to the upright wrist), base 2 too (1.23 m and 0.85 m: between
+    # 0.795 / 0.97 and 0.97 x 1.3). Moved to x = -0.4, base 2 is 1.43 m from one line (too far) and
+    # 0.6 m from the other: the wrist arc comes no farther than 0.67 m from its shoulder (too near).
+    assert mask.tolist() == [[True, True, True], [True, True, True]]
+    mask, _ = fixed_base_reach(inst, robot, [(0.0, 0.0, 0.0), (-0.4, 0.0, 0.0)])
+    assert mask.tolist() == [[True, True, True], [False, False, True]]

@@ -3,6 +3,7 @@ a plan that breaks a constraint and of a tool-path out of reach."""
 
 import json
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -68,6 +69,25 @@ def test_same_seed_same_plan(planned):
     again = planner.plan(airs, SEQUENCES)
     np.testing.assert_array_equal(again.joints, result.joints)
     np.testing.assert_array_equal(again.bases, result.bases)
+
+
+def test_padded_path_solve_equals_the_unpadded_one(planned):
+    # solve_path pads a tool-path to the instance's most waypoints (one compilation for all); the waypoints
+    # it returns are the ones an unpadded scan gives.
+    part, planner, airs, result = planned
+    s = planner.solver
+    k = next(k for k in range(part.instance.n_paths) if part.instance.waypoint_mask[k].sum() < s.reach_count)
+    w, nm, d = planner.path_arrays(k)
+    t = next(t for t, row in enumerate(result.waypoint_of) if row[0] == (k, 0) or row[1] == (k, 0))
+    i = 0 if result.waypoint_of[t][0] == (k, 0) else 1
+    x0 = jnp.asarray(np.concatenate([result.bases[t, i], result.joints[t, i], [0.0]]))
+    lower, upper = planner.problem.bounds(result.bases[t, i], base_free=False)
+    params = s.params(w[0], nm[0], d[0], result.joints[t, i], result.bases[t, i], result.base_z[i], None)
+    padded = s.solve_path(x0, lower, upper, params, w, nm, d)
+    plain = s._solve_path(x0, lower, upper, params, jnp.asarray(w), jnp.asarray(nm), jnp.asarray(d))
+    assert padded.x.shape == (len(w), 10)
+    np.testing.assert_allclose(np.asarray(padded.x), np.asarray(plain.x), atol=1e-12)
+    assert float(np.max(padded.violation)) <= 1e-6
 
 
 def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):

@@ -10,7 +10,8 @@ Order of candidates, first success wins:
 3. a ring of bases around the tool-path (`ring_guesses`), nearest the previous base first, with the
    reach rows and placing margins below, then without them.
 A candidate succeeds when the whole tool-path is reachable from it: `solve_path` plans every waypoint
-with the base pinned, against the other AIRs' present poses. A fixed base has only candidate 1.
+with the base pinned, against the other AIRs' present poses. A base from which some waypoint is
+certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
 
-from fpjax.kinematics.reach import REACH_FRACTION, within_reach
+from fpjax.kinematics.reach import within_reach
 from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
@@ -167,14 +168,14 @@ class BasePlacer:
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
-    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, fraction=REACH_FRACTION):
+    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr):
         """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
         waypoint is tried inside the placing margins first, then within the full joint limits. A base
-        from which some waypoint's wrist arc lies outside `fraction` of the arm's reach is skipped at once
-        (at fraction 1 no joint angles reach it; at the default, the arm would work at its limits)."""
+        from which some waypoint's wrist arc lies wholly outside the arm's reach is skipped at once (no
+        joint angles reach it; pruning at the reach rows' 97 % lost tool-paths the arm lays at its limits)."""
         problem = self.problem
         frames = problem.reach_targets(wp, nm, dr)
-        if not within_reach(problem.arm, base, base_z, frames, np.radians(problem.limits.pitch_deg), fraction):
+        if not within_reach(problem.arm, base, base_z, frames, np.radians(problem.limits.pitch_deg)):
             return None, 0
         s = self.solver
         full_lower, full_upper = self.problem.bounds(base, base_free=False)
@@ -235,7 +236,7 @@ class BasePlacer:
         ring = sorted(ring, key=lambda b: np.linalg.norm(b[:2] - base_prev[:2]))
         loose_lower, loose_upper = self.problem.bounds(base_prev, base_free=True, placing=False)
         loose = params._replace(w_reach=jnp.asarray(0.0))
-        for lo, hi, prm, fraction in ((lower, upper, params, REACH_FRACTION), (loose_lower, loose_upper, loose, 1.0)):
+        for lo, hi, prm in ((lower, upper, params), (loose_lower, loose_upper, loose)):
             for b in ring:
                 for q in arm_guesses(self.problem, b, base_z, wp[0], nm[0], q_prev)[1:2]:
                     sol = s.solve_step(jnp.asarray(np.concatenate([b, q, [1.0]])), lo, hi, prm)
@@ -243,7 +244,7 @@ class BasePlacer:
                     if not feasible(sol):
                         continue
                     x = np.asarray(sol.x)
-                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr, fraction)
+                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr)
                     tried += n
                     if path is not None:
                         return self._result(path, x, tried)

@@ -3,7 +3,8 @@
 - `solve_step`: one start of one AIR's step (problem.py) through the augmented-Lagrangian solver;
 - `solve_path`: every waypoint of one tool-path from a pinned base in one call (a lax.scan, each
   waypoint warm-started from the last): the reachability check of a candidate base, and the plan of
-  that tool-path when nothing else moves.
+  that tool-path when nothing else moves. Tool-paths are padded to the instance's most waypoints, so it
+  compiles once (the curved panel's tool-paths have 2 to 17 waypoints: 16 compilations before).
 Single starts, not vmapped ones: on a CPU a vmapped while-loop runs every lane to the slowest one's
 iteration count (measured 5x slower per start), and a warm start rarely needs a second try.
 """
@@ -53,8 +54,16 @@ class StepSolver:
         self.reach_count = reach_count  # rows of StepParams.reach_targets: the instance's most waypoints
         self.config = config
         self.solve_step = jax.jit(partial(_solve_step, problem, config))
-        self.solve_path = jax.jit(partial(_solve_path, problem, config))
+        self._solve_path = jax.jit(partial(_solve_path, problem, config))
         self.centers = jax.jit(problem.centers)
+
+    def solve_path(self, x0, lower, upper, params, waypoints, normals, directions):
+        """`_solve_path` on a tool-path padded to the instance's most waypoints by repeating its last one
+        (solved again from its own solution, at once), so that one compilation serves every tool-path."""
+        m = len(waypoints)
+        pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
+        w, n, d = (jnp.asarray(np.asarray(a)[pad]) for a in (waypoints, normals, directions))
+        return jax.tree.map(lambda a: a[:m], self._solve_path(x0, lower, upper, params, w, n, d))
 
     def params(
         self, waypoint, normal, direction, q_prev, base_prev, base_z, others, w_joint=1.0, w_base=0.0, reach=None

@@ -190,6 +190,11 @@ def cmd_allocate(args) -> int:
     )
     for line in reach_lines:
         print(line)
+    if result.solutions[0].out_of_reach:
+        print(
+            f"warning: no allocation found keeps every tool-path in reach: the front's solutions each give "
+            f"{result.solutions[0].out_of_reach} to an AIR that cannot reach them (more generations may find one)"
+        )
     print(summary(result))
     print(f"wrote {args.output}")
     return 0

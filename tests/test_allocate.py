@@ -165,6 +165,20 @@ def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsy
             assert not set(seq) & set(held[f"air{i + 1}"])
 
 
+def test_allocate_warns_when_no_solution_keeps_every_tool_path_in_reach(tmp_path, capsys, panel, monkeypatch):
+    import fpjax.kinematics.reach as reach
+
+    # An interleaved mask (each AIR may lay every other tool-path): no initial allocation honours it.
+    interleaved = np.stack([np.arange(panel.n_paths) % 2 == 0, np.arange(panel.n_paths) % 2 == 1])
+    monkeypatch.setattr(reach, "fixed_base_reach", lambda instance, robot, bases: (interleaved.copy(), []))
+    part = tmp_path / "panel.json"
+    save_instance(panel, part)
+    args = ["allocate", str(part), "--fixed-bases", "0,-1.1,0.3;0,1.1,0.3", "--population", "4"]
+    assert main(args + ["--generations", "0", "--quiet", "-o", str(tmp_path / "a.json")]) == 0
+    text = capsys.readouterr().out
+    assert "warning: no allocation found keeps every tool-path in reach: the front's solutions each give " in text
+
+
 BAD = [
     (
         ["--objectives", "makespan,speed"],

@@ -205,10 +205,10 @@ def _fixed_reach(args, instance, airs):
     from fpjax.kinematics.reach import REACH_FRACTION, fixed_base_reach
     from fpjax.kinematics.robots import load_robot
 
-    robot = load_robot(args.robot, args.spheres)
-    mask, nobody = fixed_base_reach(instance, robot, [a.position for a in airs])
     if instance.normals is None:
         return None, ["reach: the instance has no normals, so no tool-path is held out of an AIR's reach"]
+    robot = load_robot(args.robot, args.spheres)
+    mask, nobody = fixed_base_reach(instance, robot, [a.position for a in airs])
     counts = ", ".join(f"{a.name} {int(mask[i].sum())}" for i, a in enumerate(airs))
     lines = [
         f"reach ({robot.name}, {100 * REACH_FRACTION:.0f} % of its stretch): tool-paths each fixed AIR may lay: "

@@ -67,8 +67,8 @@ def test_reach_of_a_line_on_the_floor_hand_worked(robot):
     # sqrt(x^2 + 0.29^2) <= 0.97 * 1.3 m.
     far_limit = np.sqrt((REACH_FRACTION * 1.3) ** 2 - 0.29**2)
     inst = build_instance("lines", [[_line(far_limit - 0.01), _line(far_limit + 0.01)]])
-    got = reachable_toolpaths(inst, robot, (0.0, 0.0, 0.0))
-    assert got.tolist() == [True, False]
+    got = reachable_toolpaths(inst, robot, [(0.0, 0.0, 0.0)])
+    assert got.tolist() == [[True, False]]
 
 
 def test_fixed_base_mask_leaves_tool_paths_nobody_reaches_open(robot):

@@ -49,15 +49,21 @@ class Operators(NamedTuple):
         return objectives, jax.vmap(self.violation)(population).astype(objectives.dtype)
 
 
+def _dominates(fa, fb, va=None, vb=None):
+    """a dominates b (elementwise over leading axes): no worse in every objective and better in one, or,
+    with violations, a violates less, or as much and dominates."""
+    pareto = jnp.all(fa <= fb, axis=-1) & jnp.any(fa < fb, axis=-1)
+    if va is None:
+        return pareto
+    return (va < vb) | ((va == vb) & pareto)
+
+
 def dominance(objectives: jax.Array, violation: jax.Array | None = None) -> jax.Array:
-    """[K, K] bool: [a, b] when a dominates b (no worse in every objective, better in one), or, with
-    `violation` [K], when a violates less, or as much and dominates."""
-    le = jnp.all(objectives[:, None, :] <= objectives[None, :, :], axis=-1)
-    lt = jnp.any(objectives[:, None, :] < objectives[None, :, :], axis=-1)
+    """[K, K] bool: [a, b] when a dominates b (`_dominates`)."""
+    f = objectives
     if violation is None:
-        return le & lt
-    less = violation[:, None] < violation[None, :]
-    return less | ((violation[:, None] == violation[None, :]) & le & lt)
+        return _dominates(f[:, None, :], f[None, :, :])
+    return _dominates(f[:, None, :], f[None, :, :], violation[:, None], violation[None, :])
 
 
 def nondominated_rank(objectives: jax.Array, violation: jax.Array | None = None) -> jax.Array:
@@ -104,9 +110,7 @@ def _tournament(key, state):
     a, b = jax.random.randint(k_pick, (2, p), 0, p)
     fa, fb = state.objectives[a], state.objectives[b]
     va, vb = state.violation[a], state.violation[b]
-    same = va == vb
-    a_dom = (va < vb) | (same & jnp.all(fa <= fb, axis=1) & jnp.any(fa < fb, axis=1))
-    b_dom = (vb < va) | (same & jnp.all(fb <= fa, axis=1) & jnp.any(fb < fa, axis=1))
+    a_dom, b_dom = _dominates(fa, fb, va, vb), _dominates(fb, fa, vb, va)
     ca, cb = state.crowding[a], state.crowding[b]
     coin = jax.random.bernoulli(k_tie, 0.5, (p,))
     pick_a = a_dom | (~b_dom & ((ca > cb) | ((ca == cb) & coin)))

@@ -35,6 +35,7 @@ class ArmReach:
     tool: float  # m wrist to the roller's centre
     nearest: float  # m shoulder to wrist, the elbow at its limit
     farthest: float  # m shoulder to wrist, stretched
+    shoulder_link: int  # index of the shoulder's link in the chain
 
     @classmethod
     def of(cls, robot: Robot) -> ArmReach:
@@ -49,7 +50,7 @@ class ArmReach:
         tool = float(np.linalg.norm(p[-1] - p[wrist]))
         bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
         nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend)))
-        return cls(p[shoulder], a, b, tool, nearest, a + b)
+        return cls(p[shoulder], a, b, tool, nearest, a + b, shoulder)
 
 
 def arc_frames(waypoints, normals, directions, lift: float) -> np.ndarray:
@@ -92,20 +93,20 @@ def within_reach(arm: ArmReach, base, base_z: float, frames, max_pitch: float, f
 
 
 def reachable_toolpaths(
-    instance, robot: Robot, base_top, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
+    instance, robot: Robot, base_tops, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
 ) -> np.ndarray:
-    """[N] bool: every waypoint of the tool-path within reach of an arm whose base_top is at `base_top`
-    (x, y, z; any yaw: joint 1 turns the arm), by `fraction` of its stretch and fold."""
+    """[n, N] bool: every waypoint of tool-path k within reach of an arm whose base_top is at
+    `base_tops[i]` (x, y, z; any yaw: joint 1 turns the arm), by `fraction` of its stretch and fold."""
     arm = ArmReach.of(robot)
     lift = robot.roller_radius if lift is None else lift
-    shoulder = np.asarray(base_top, np.float64) + np.array([0.0, 0.0, arm.shoulder[2]])
-    out = np.zeros(instance.n_paths, bool)
+    shoulders = np.asarray(base_tops, np.float64).reshape(-1, 3) + np.array([0.0, 0.0, arm.shoulder[2]])
+    out = np.zeros((len(shoulders), instance.n_paths), bool)
     for k in range(instance.n_paths):
         m = int(instance.waypoint_mask[k].sum())
         w, n = instance.waypoints[k, :m], instance.normals[k, :m]
-        frames = arc_frames(w, n, laying_directions(w, n), lift)
-        near, far = wrist_range(shoulder, frames, arm.tool, np.radians(max_pitch_deg))
-        out[k] = bool(np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction)))
+        frames = arc_frames(w, n, laying_directions(w, n), lift)  # once per tool-path, for every base
+        near, far = wrist_range(shoulders[:, None, :], frames, arm.tool, np.radians(max_pitch_deg))
+        out[:, k] = np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction), axis=1)
     return out
 
 
@@ -116,7 +117,7 @@ def fixed_base_reach(instance, robot: Robot, bases) -> tuple[np.ndarray, list[st
     n = len(bases)
     if instance.normals is None:
         return np.ones((n, instance.n_paths), bool), []
-    mask = np.stack([reachable_toolpaths(instance, robot, b) for b in bases])
+    mask = reachable_toolpaths(instance, robot, bases)
     nobody = ~mask.any(axis=0)
     mask[:, nobody] = True
     return mask, [instance.ids[k] for k in np.flatnonzero(nobody)]

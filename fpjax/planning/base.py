@@ -65,7 +65,7 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     shoulder = np.array([base[0], base[1], base_z]) + rot @ shoulder0
     normal = np.asarray(normal, float)
-    centre = np.asarray(waypoint) + (problem.robot.roller_radius - 0.5 * sum(problem.limits.deformation)) * normal
+    centre = np.asarray(waypoint) + problem.roller_lift * normal
     lower, upper = problem.robot.lower, problem.robot.upper
     out = [np.asarray(q_prev, float)]
     bearing = 0.0

@@ -104,21 +104,21 @@ class StepProblem:
     def arm(self) -> ArmReach:
         return ArmReach.of(self.robot)
 
-    @cached_property
-    def shoulder_link(self) -> int:
-        return self.robot.chain.movable[1] + 1
+    @property
+    def roller_lift(self) -> float:
+        """m from a waypoint to the roller's centre along n, the roller pressed to mid-range."""
+        return self.robot.roller_radius - 0.5 * sum(self.limits.deformation)
 
     def reach_targets(self, waypoints, normals, directions) -> np.ndarray:
-        """[M, 3, 3]: the wrist arc of each waypoint (kinematics/reach.py), the roller pressed to mid-range."""
-        lift = self.robot.roller_radius - 0.5 * sum(self.limits.deformation)
-        return arc_frames(waypoints, normals, directions, lift)
+        """[M, 3, 3]: the wrist arc of each waypoint (kinematics/reach.py)."""
+        return arc_frames(waypoints, normals, directions, self.roller_lift)
 
     def reach_rows(self, T, p: StepParams):
         """2 R rows: some point of each waypoint's wrist arc between the folded and the stretched arm, with
         margins, the pitch kept `ANGLE_MARGIN` inside the approach limit."""
         arm = self.arm
         pitch = np.radians(self.limits.pitch_deg) - ANGLE_MARGIN
-        near, far = wrist_range(T[self.shoulder_link, :3, 3], p.reach_targets, arm.tool, pitch, xp=jnp)
+        near, far = wrist_range(T[arm.shoulder_link, :3, 3], p.reach_targets, arm.tool, pitch, xp=jnp)
         return p.w_reach * jnp.concatenate([near - REACH_FRACTION * arm.farthest, arm.nearest / REACH_FRACTION - far])
 
     def _masks(self):

@@ -202,7 +202,7 @@ def cmd_allocate(args) -> int:
 
 def _fixed_reach(args, instance, airs):
     """([n, N] which AIR may lay which tool-path, the lines saying so) for fixed bases."""
-    from fpjax.kinematics.reach import REACH_FRACTION, fixed_base_reach
+    from fpjax.kinematics.reach import JOINT_MARGIN, REACH_FRACTION, fixed_base_reach
     from fpjax.kinematics.robots import load_robot
 
     if instance.normals is None:
@@ -211,7 +211,8 @@ def _fixed_reach(args, instance, airs):
     mask, nobody = fixed_base_reach(instance, robot, [a.position for a in airs])
     counts = ", ".join(f"{a.name} {int(mask[i].sum())}" for i, a in enumerate(airs))
     lines = [
-        f"reach ({robot.name}, {100 * REACH_FRACTION:.0f} % of its stretch): tool-paths each fixed AIR may lay: "
+        f"reach ({robot.name}: {100 * REACH_FRACTION:.0f} % of its stretch, joints 2, 3 and 5 "
+        f"{np.degrees(JOINT_MARGIN):.0f} deg inside their limits): tool-paths each fixed AIR may lay: "
         f"{counts} of {instance.n_paths}"
     ]
     if nobody:

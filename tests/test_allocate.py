@@ -154,7 +154,8 @@ def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsy
     mask, nobody = fixed_base_reach(panel, load_robot(), bases)
     assert 0 < mask[1].sum() < panel.n_paths and 0 < mask[0].sum() < panel.n_paths and not nobody
     assert (
-        f"reach (fpjax-6dof, 97 % of its stretch): tool-paths each fixed AIR may lay: air1 {mask[0].sum()}, "
+        "reach (fpjax-6dof: 97 % of its stretch, joints 2, 3 and 5 2 deg inside their limits): tool-paths each "
+        f"fixed AIR may lay: air1 {mask[0].sum()}, "
         f"air2 {mask[1].sum()} of {panel.n_paths}" in text
     )
     data = json.loads(out.read_text())

@@ -167,3 +167,28 @@ def test_reaching_guess_puts_the_roller_on_the_waypoint_when_the_normal_is_in_th
             T = np.asarray(problem.transforms(np.concatenate([base, q, [0.0]]), 0.3))[-1]
             np.testing.assert_allclose(T[:3, 3], o + (0.05 - 0.01) * n, atol=1e-9)
             np.testing.assert_allclose(T[:3, 2], -n, atol=1e-9)  # approaching along -n
+
+
+def test_closed_form_guesses_lay_every_waypoint_on_their_branch_within_the_limits(problem):
+    """base.ik_guesses: joints that put the roller on the first waypoint exactly (pitched within the
+    approach limit, its axis across the laying direction) within the joint limits; the first is the one
+    nearest the previous joints."""
+    from fpjax.kinematics.roller import laying_directions
+    from fpjax.planning.base import ik_guesses
+
+    base = np.array([0.9, -0.2, 2.5])
+    w = np.array([[0.0, 0.0, 0.9], [0.1, 0.05, 0.92], [0.2, 0.1, 0.93]])
+    n = np.tile([0.3, 0.0, 0.95] / np.linalg.norm([0.3, 0.0, 0.95]), (3, 1))
+    d = laying_directions(w, n)
+    q_prev = np.array([0.3, 0.4, 1.0, 0.0, 0.8, 0.0])
+    guesses = ik_guesses(problem, base, 0.3, w, n, d, q_prev)
+    assert len(guesses) == 3
+    robot = problem.robot
+    for q in guesses:
+        assert np.all((q >= robot.lower) & (q <= robot.upper))
+        T = np.asarray(problem.transforms(np.concatenate([base, q, [0.0]]), 0.3))[-1]
+        np.testing.assert_allclose(T[:3, 3], w[0] + problem.roller_lift * n[0], atol=1e-9)
+        assert np.degrees(np.arccos(T[:3, 2] @ -n[0])) <= 45.0
+        assert abs(T[:3, 1] @ d[0]) < 1e-9
+    gaps = [np.max(np.abs(q - q_prev)) for q in guesses]
+    assert gaps[0] == min(gaps)

@@ -1,16 +1,22 @@
 """The arm's reach (fpjax/kinematics/reach.py) against brute-force sampling and a hand-worked case, and
 Stage 1's fixed-base constraint built from it."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from fpjax.instance import ToolPath, build_instance
+from fpjax.kinematics.arm_ik import roller_solutions
+from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.reach import (
     REACH_FRACTION,
     ArmReach,
     arc_frames,
     fixed_base_reach,
+    joint_reach,
     reachable_toolpaths,
+    within_reach,
     wrist_range,
 )
 from fpjax.kinematics.robots import load_robot
@@ -30,6 +36,9 @@ def test_arm_lengths_from_the_urdf(robot):
     assert arm.nearest == pytest.approx(
         np.sqrt(0.85 - 0.84 * np.cos(np.radians(75))), abs=1e-9
     )  # the URDF's limit is 105 deg to 10 digits
+    np.testing.assert_allclose(
+        np.degrees([arm.tilt_limit, arm.elbow_limit, arm.wrist_limit]), [110, 105, 102], atol=1e-8
+    )
 
 
 def test_wrist_range_equals_brute_force_over_the_arc():
@@ -81,3 +90,55 @@ def test_fixed_base_mask_leaves_tool_paths_nobody_reaches_open(robot):
     assert mask.tolist() == [[True, True, True], [True, True, True]]
     mask, _ = fixed_base_reach(inst, robot, [(0.0, 0.0, 0.0), (-0.4, 0.0, 0.0)])
     assert mask.tolist() == [[True, True, True], [False, False, True]]
+
+
+def test_joint_reach_accepts_every_pose_forward_kinematics_reaches(robot):
+    # Random joints within their limits; the roller's frame from FK; a waypoint whose normal is -z_R turned
+    # back about y_R by one of the sampled pitches. Those joints lay it, so the test must say reachable.
+    chain, arm = robot.chain, ArmReach.of(robot)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(np.array(chain.dof_lower), np.array(chain.dof_upper), size=(200, chain.dof))
+    roller = np.stack([np.asarray(link_transforms(chain, qq))[-1] for qq in q])
+    pitches = np.linspace(-np.radians(45), np.radians(45), 91)
+    phi = pitches[rng.integers(0, len(pitches), len(q))][:, None]
+    y, minus_z, centre = roller[:, :3, 1], -roller[:, :3, 2], roller[:, :3, 3]
+    n = np.cos(phi) * minus_z - np.sin(phi) * np.cross(y, minus_z)
+    frames = np.stack([centre, n, np.cross(y, n)], axis=1)  # -z_R = cos(phi) n + sin(phi) e
+    got = [joint_reach(arm, arm.shoulder, frames[i : i + 1], np.radians(45))[0, 0] for i in range(len(q))]
+    assert all(got)
+
+
+def test_joint_reach_rejects_pressing_down_on_a_table_above_the_head_hand_worked(robot):
+    # The roller's centre 1.0 m straight above the shoulder on a face pointing up: the wrist is at least
+    # 1.24 m above the shoulder (within the 1.3 m stretch: the annulus test passes), the elbow at most
+    # 0.7 m, so the forearm points up (f_z >= 0.54 / 0.6 = 0.9) while the tool points down within 45 deg:
+    # f . t <= -0.9 cos 45 + sqrt(1 - 0.81) sin 45 = -0.33 < cos 102 deg. Joint 5 cannot bend that far.
+    arm = ArmReach.of(robot)
+    frames = arc_frames([[0.0, 0.0, 1.1 - 0.05]], [[0.0, 0.0, 1.0]], [[0.0, 1.0, 0.0]], 0.05)
+    assert within_reach(arm, (0.0, 0.0, 0.0), 0.0, frames, np.radians(45))
+    assert not joint_reach(arm, arm.shoulder, frames, np.radians(45))[0, 0]
+    # A wrist that bends all the way round would reach it: the wrist's limit is what rules it out.
+    assert joint_reach(dataclasses.replace(arm, wrist_limit=np.pi), arm.shoulder, frames, np.radians(45))[0, 0]
+
+
+def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(robot):
+    # Frames from FK of random joints (as above). Among the 16 solutions is the configuration that made
+    # the frame, and every solution puts the roller's centre and approach where the frame says.
+    chain, arm = robot.chain, ArmReach.of(robot)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(np.array(chain.dof_lower), np.array(chain.dof_upper), size=(40, chain.dof))
+    roller = np.stack([np.asarray(link_transforms(chain, qq))[-1] for qq in q])
+    phi = rng.uniform(-np.radians(45), np.radians(45), size=(len(q), 1))
+    y, minus_z, centre = roller[:, :3, 1], -roller[:, :3, 2], roller[:, :3, 3]
+    n = np.cos(phi) * minus_z - np.sin(phi) * np.cross(y, minus_z)
+    frames = np.stack([centre, n, np.cross(y, n)], axis=1)
+    for i in range(len(q)):
+        sols, _ = roller_solutions(arm, frames[i], phi[i])
+        sols = sols.reshape(-1, chain.dof)
+        gap = np.abs(np.angle(np.exp(1j * (sols - q[i])))).max(axis=1)
+        assert gap.min() < 1e-6
+        for s in sols:
+            t = np.asarray(link_transforms(chain, s))[-1]
+            np.testing.assert_allclose(t[:3, 3], centre[i], atol=1e-9)
+            np.testing.assert_allclose(t[:3, 2], -minus_z[i], atol=1e-9)
+            assert abs(t[:3, 1] @ y[i]) == pytest.approx(1.0, abs=1e-9)

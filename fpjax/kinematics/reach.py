@@ -25,6 +25,7 @@ from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 
 REACH_FRACTION = 0.97  # of the arm's stretch (and 1/0.97 of its fold) that planning counts on
+JOINT_MARGIN = np.radians(2.0)  # inside joints 2, 3 and 5's limits, for Stage 1's reach mask
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,10 @@ class ArmReach:
     nearest: float  # m shoulder to wrist, the elbow at its limit
     farthest: float  # m shoulder to wrist, stretched
     shoulder_link: int  # index of the shoulder's link in the chain
+    tilt_limit: float  # rad: joint 2, the upper arm's largest angle from vertical (joint 1 turns it anywhere)
+    elbow_limit: float  # rad: joint 3, the forearm's largest angle from the upper arm
+    wrist_limit: float  # rad: joint 5, the tool's largest angle from the forearm (joint 4 picks the plane)
+    turn_limit: np.ndarray  # [2] rad: joints 4 and 6 (about the tool's axis)
 
     @classmethod
     def of(cls, robot: Robot) -> ArmReach:
@@ -48,9 +53,11 @@ class ArmReach:
         a = float(np.linalg.norm(p[elbow] - p[shoulder]))
         b = float(np.linalg.norm(p[wrist] - p[elbow]))
         tool = float(np.linalg.norm(p[-1] - p[wrist]))
-        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
-        nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend)))
-        return cls(p[shoulder], a, b, tool, nearest, a + b, shoulder)
+        limit = [min(np.pi, max(abs(chain.dof_lower[i]), abs(chain.dof_upper[i]))) for i in range(chain.dof)]
+        nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(limit[2])))
+        return cls(
+            p[shoulder], a, b, tool, nearest, a + b, shoulder, limit[1], limit[2], limit[4], np.array(limit)[[3, 5]]
+        )
 
 
 def arc_frames(waypoints, normals, directions, lift: float) -> np.ndarray:
@@ -96,7 +103,8 @@ def reachable_toolpaths(
     instance, robot: Robot, base_tops, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
 ) -> np.ndarray:
     """[n, N] bool: every waypoint of tool-path k within reach of an arm whose base_top is at
-    `base_tops[i]` (x, y, z; any yaw: joint 1 turns the arm), by `fraction` of its stretch and fold."""
+    `base_tops[i]` (x, y, z; any yaw: joint 1 turns the arm): the wrist within `fraction` of the stretch
+    and fold and joints 2, 3 and 5 `JOINT_MARGIN` inside their limits (`joint_reach`)."""
     arm = ArmReach.of(robot)
     lift = robot.roller_radius if lift is None else lift
     shoulders = np.asarray(base_tops, np.float64).reshape(-1, 3) + np.array([0.0, 0.0, arm.shoulder[2]])
@@ -105,9 +113,32 @@ def reachable_toolpaths(
         m = int(instance.waypoint_mask[k].sum())
         w, n = instance.waypoints[k, :m], instance.normals[k, :m]
         frames = arc_frames(w, n, laying_directions(w, n), lift)  # once per tool-path, for every base
-        near, far = wrist_range(shoulders[:, None, :], frames, arm.tool, np.radians(max_pitch_deg))
-        out[:, k] = np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction), axis=1)
+        reach = joint_reach(arm, shoulders, frames, np.radians(max_pitch_deg), fraction, JOINT_MARGIN)
+        out[:, k] = reach.all(axis=1)
     return out
+
+
+def joint_reach(
+    arm: ArmReach, shoulders, frames, max_pitch: float, fraction: float = 1.0, margin: float = 0.0, samples: int = 91
+):
+    """[B, M] bool: from a base_top whose shoulder is at `shoulders[b]` (any yaw: joint 1 turns the arm),
+    some pitch of the roller on waypoint m has joint angles (`arm_ik.roller_solutions`) with the wrist
+    within `fraction` of the stretch and fold, joints 2, 3 and 5 `margin` rad inside their limits and
+    joints 4 and 6 within theirs. Collisions are not checked. The pitch is sampled (`samples` over
+    [-max_pitch, max_pitch]), so a window narrower than a sample step can be missed: for planning
+    margins, not for certainties (`within_reach` is certain)."""
+    from fpjax.kinematics.arm_ik import roller_solutions
+
+    shoulders = np.asarray(shoulders, np.float64).reshape(-1, 1, 3)
+    frames = np.asarray(frames, np.float64)
+    local = np.repeat(frames[None], len(shoulders), axis=0)
+    local[..., 0, :] += arm.shoulder - shoulders  # the roller's centre in each base_top frame
+    q, distance = roller_solutions(arm, local, np.linspace(-max_pitch, max_pitch, samples))
+    stretch = (distance <= fraction * arm.farthest) & (distance >= arm.nearest / fraction)
+    bends = np.array([arm.tilt_limit, arm.elbow_limit, arm.wrist_limit]) - margin
+    within = np.all(np.abs(q[..., [1, 2, 4]]) <= bends, axis=-1)
+    within &= np.all(np.abs(q[..., [3, 5]]) <= arm.turn_limit, axis=-1)
+    return np.any(stretch & np.any(within, axis=-1), axis=-1)
 
 
 def fixed_base_reach(instance, robot: Robot, bases) -> tuple[np.ndarray, list[str]]:

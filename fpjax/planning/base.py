@@ -1,7 +1,8 @@
 """Where a mobile AIR's base stands for a tool-path, and its pose at the first waypoint (MODEL.md, [14]).
 
 Order of candidates, first success wins:
-1. the previous base pose (no base motion), from the previous joints and from the reaching guesses;
+1. the previous base pose (no base motion), from the previous joints, the closed-form inverse kinematics
+   of the tool-path (`ik_guesses`) and the reaching guesses;
 2. a global search with evosax's CMA-ES over base pose and joints (fitness: the base motion of Eq. 14
    plus a large penalty on the squared constraint violations at the first waypoint), started at the
    previous base and, as a second run, at a base straight out from the waypoint; its best few
@@ -11,7 +12,9 @@ Order of candidates, first success wins:
    reach rows and placing margins below, then without them.
 A candidate succeeds when the whole tool-path is reachable from it: `solve_path` plans every waypoint
 with the base pinned, against the other AIRs' present poses. A base from which some waypoint is
-certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1.
+certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1. When no
+candidate plans the whole tool-path, the one that plans the most waypoints from the first is used (the
+other AIRs move on meanwhile; each step re-solves against their poses at that step).
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
 
-from fpjax.kinematics.reach import within_reach
-from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem
+from fpjax.kinematics.arm_ik import roller_solutions
+from fpjax.kinematics.reach import arc_frames, within_reach
+from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
 REACH_GUESS = (0.0, 0.2, 1.5, 0.0, 0.1, 0.0)  # rad: the arm bent over, roller pointing down, ahead of the base
@@ -101,6 +105,44 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
     q[0] = bearing
     out.append(q)
     return out
+
+
+IK_PITCHES = 19  # pitches sampled for the closed-form guesses
+IK_GUESSES = 3
+IK_MARGIN = np.radians(1.0)  # inside the joint limits
+
+
+def ik_guesses(problem: StepProblem, base, base_z, waypoints, normals, directions, q_prev) -> list[np.ndarray]:
+    """Up to `IK_GUESSES` joint vectors that lay a tool-path's first waypoint exactly from `base`
+    (closed-form inverse kinematics, kinematics/arm_ik.py, over sampled pitches), each from a family of
+    solutions (elbow, arm turned back, wrist bend, roller axis) that stays within the joint limits at
+    every waypoint of the tool-path, so that following it on does not have to change branch: first the
+    one nearest `q_prev`, then those farthest inside the limits of joints 2, 3 and 5 along the path.
+    Collisions are left to the solver."""
+    c, s = np.cos(base[2]), np.sin(base[2])
+    to_base = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world to base_top axes
+    frames = arc_frames(waypoints, normals, directions, problem.roller_lift)
+    frames[:, 0] -= np.array([base[0], base[1], base_z])
+    frames = frames @ to_base.T
+    pitch = np.radians(problem.limits.pitch_deg) - 10 * ANGLE_MARGIN
+    q, _ = roller_solutions(problem.arm, frames, np.linspace(-pitch, pitch, IK_PITCHES))  # [M, P, S, 6]
+    lower, upper = problem.robot.lower + IK_MARGIN, problem.robot.upper - IK_MARGIN
+    slack = np.min(np.minimum(q - lower, upper - q)[..., [1, 2, 4]], axis=-1)
+    slack = np.where(np.all((q >= lower) & (q <= upper), axis=-1), slack, -np.inf)  # [M, P, S]
+    path_slack = np.min(np.max(slack, axis=1), axis=0)  # [S]: the family's worst waypoint, best pitch each
+    first = q[0]  # [P, S, 6]
+    candidates = [(family, int(np.argmax(slack[0, :, family]))) for family in np.flatnonzero(np.isfinite(path_slack))]
+    if not candidates:
+        return []
+    nearest = min(candidates, key=lambda c: np.max(np.abs(first[c[1], c[0]] - q_prev)))
+    ranked = [nearest] + sorted(candidates, key=lambda c: -path_slack[c[0]])
+    picked = []
+    for family, p in ranked:
+        if all(np.max(np.abs(first[p, family] - first[pp, ff])) > 1e-3 for ff, pp in picked):
+            picked.append((family, p))
+        if len(picked) == IK_GUESSES:
+            break
+    return [first[p, family] for family, p in picked]
 
 
 def base_guess(scene_center, waypoint) -> np.ndarray:
@@ -180,7 +222,9 @@ class BasePlacer:
         s = self.solver
         full_lower, full_upper = self.problem.bounds(base, base_free=False)
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
-        guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], x[N_BASE : N_BASE + N_JOINTS])
+        q_start = x[N_BASE : N_BASE + N_JOINTS]
+        guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], q_start)
+        guesses[1:1] = ik_guesses(self.problem, base, base_z, wp, nm, dr, q_start)
         starts = [np.concatenate([base, q, [1.0]]) for q in guesses]
         paths_checked = 0
         tried = 0
@@ -194,15 +238,33 @@ class BasePlacer:
                 path = s.solve_path(
                     sol.x, full_lower, full_upper, params._replace(q_prev=jnp.asarray(q_prev)), wp, nm, dr
                 )
-                if float(jnp.max(path.violation)) <= FEASIBLE:
+                violation = np.asarray(path.violation)
+                if violation.max() <= FEASIBLE:
                     return path, tried
+                self._keep_partial(path, violation)
                 paths_checked += 1
                 if paths_checked == PATHS_PER_BASE:
                     return None, tried
         return None, tried
 
+    def _keep_partial(self, path, violation):
+        """Remember the tool-path plan that lays the most waypoints from the first before one fails."""
+        lead = int(np.argmax(violation > FEASIBLE))
+        if lead > self._partial_lead:
+            self._partial, self._partial_lead = path, lead
+
     def place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
-        """The tool-path with waypoints, normals and laying directions wp, nm, dr [M, 3]."""
+        """The tool-path with waypoints, normals and laying directions wp, nm, dr [M, 3]. When no candidate
+        plans the whole tool-path against the other AIRs' present poses (they will have moved by the later
+        waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
+        each later waypoint against the others' poses at its own step, and report it if it fails."""
+        self._partial, self._partial_lead = None, 0
+        placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr)
+        if not placement.found and self._partial is not None:
+            return self._result(self._partial, placement.x, placement.candidates_tried)
+        return placement
+
+    def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
         base_prev = np.asarray(base_prev, float)
         x_prev = np.concatenate([base_prev, q_prev, [1.0]])
         path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr)

@@ -103,6 +103,21 @@ def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):
     assert bad[0]["value"] > 0.01 and bad[0]["bound"] == 1e-4
 
 
+def test_fixed_bases_plan_the_patch_completely_and_never_move(planned, dome_part):
+    # 1.1 m from the dome's axis, at 30 and 180 deg: the joint-limited reach test lets each base lay its
+    # AIR's whole sequence (from 0.75 m the wrist could not bend down onto the opening's waypoints).
+    part, planner, _, _ = planned
+    at = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]
+    airs = identical_airs(2, transition_time=19.72, positions=at)
+    result = planner.plan(airs, SEQUENCES)
+    assert result.failures == []
+    report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "test#0"), part)
+    assert report["feasible"], report["violations"][:5]
+    np.testing.assert_allclose(
+        result.bases[:, :, :2], np.broadcast_to(np.array(at)[:, :2], result.bases[:, :, :2].shape)
+    )
+
+
 def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_path, capsys):
     inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
     save_instance(inst, tmp_path / "patch.json")

@@ -1,8 +1,9 @@
 """Where a mobile AIR's base stands for a tool-path, and its pose at the first waypoint (MODEL.md, [14]).
 
 Order of candidates, first success wins:
-1. the previous base pose (no base motion), from the previous joints, the closed-form inverse kinematics
-   of the tool-path (`ik_guesses`) and the reaching guesses;
+1. the previous base pose (no base motion), from the previous joints, the reaching guesses and the
+   closed-form inverse kinematics of the tool-path (`ik_guesses`; for a fixed base before the reaching
+   guesses);
 2. a global search with evosax's CMA-ES over base pose and joints (fitness: the base motion of Eq. 14
    plus a large penalty on the squared constraint violations at the first waypoint), started at the
    previous base and, as a second run, at a base straight out from the waypoint; its best few
@@ -210,7 +211,7 @@ class BasePlacer:
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
-    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr):
+    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, ik_first: bool = False):
         """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
         waypoint is tried inside the placing margins first, then within the full joint limits. A base
         from which some waypoint's wrist arc lies wholly outside the arm's reach is skipped at once (no
@@ -224,7 +225,10 @@ class BasePlacer:
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
         q_start = x[N_BASE : N_BASE + N_JOINTS]
         guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], q_start)
-        guesses[1:1] = ik_guesses(self.problem, base, base_z, wp, nm, dr, q_start)
+        exact = ik_guesses(self.problem, base, base_z, wp, nm, dr, q_start)
+        # A fixed base has no other candidate: its exact solutions first. A mobile one tries them last
+        # (measured: first, they made the dome's compiled plan 82 s instead of 69 s, in failed path checks).
+        guesses = guesses[:1] + exact + guesses[1:] if ik_first else guesses + exact
         starts = [np.concatenate([base, q, [1.0]]) for q in guesses]
         paths_checked = 0
         tried = 0
@@ -267,7 +271,7 @@ class BasePlacer:
     def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
         base_prev = np.asarray(base_prev, float)
         x_prev = np.concatenate([base_prev, q_prev, [1.0]])
-        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr)
+        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, ik_first=not mobile)
         if path is not None or not mobile:
             return self._result(path, x_prev, tried)
         s = self.solver

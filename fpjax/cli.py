@@ -137,7 +137,32 @@ def build_parser() -> argparse.ArgumentParser:
     from fpjax.robot_cli import add_robot_parser
 
     add_robot_parser(sub)
+
+    ex = sub.add_parser("experiment", help="run one of the paper's case studies (experiments/): both stages, report")
+    ex.add_argument("name", metavar="NAME", help="case_study_1 or case_study_2")
+    size = ex.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="about a minute (what the tests run)")
+    size.add_argument("--full", action="store_true", help="a larger search, meant for a GPU")
+    ex.add_argument("--out", help="run folder (default runs/NAME, runs/NAME-quick or runs/NAME-full)")
+    ex.set_defaults(run=cmd_experiment)
     return parser
+
+
+def cmd_experiment(args) -> int:
+    import dataclasses
+    import importlib
+
+    try:
+        from experiments import STUDIES
+    except ImportError as err:  # installed without the experiments package
+        raise InputError("experiments", None, f"the experiments package is not installed ({err})") from None
+    if args.name not in STUDIES:
+        raise InputError("NAME", None, f"unknown study {args.name!r}; one of {', '.join(STUDIES)}")
+    study = importlib.import_module(f"experiments.{args.name}")
+    config = study.CONFIGS["quick" if args.quick else "full" if args.full else "default"]
+    if args.out:
+        config = dataclasses.replace(config, out=args.out)
+    return study.main(config)
 
 
 def main(argv: list[str] | None = None) -> int:

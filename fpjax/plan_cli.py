@@ -22,6 +22,9 @@ def add_plan_parsers(sub) -> None:
     p.add_argument("--robot", default="fpjax-6dof", help="built-in robot or URDF file (fpjax-6dof)")
     p.add_argument("--spheres", help="sphere model of a URDF robot (default: NAME.spheres.yml beside it)")
     p.add_argument("--seed", type=whole_number(0), default=0, help="seed of the base search (0)")
+    p.add_argument(
+        "--steps", type=whole_number(1), default=None, help="plan only the first N steps (a quick look; default: all)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("-o", "--output", required=True, help="plan file to write (JSON)")
     p.set_defaults(run=cmd_plan)
@@ -98,7 +101,9 @@ def cmd_plan(args) -> int:
     planner = Planner(part.instance, part.mesh, robot)
     scene_seconds = time.perf_counter() - t0
     bar = Progress(part.instance.n_paths, not args.quiet and sys.stderr.isatty(), label="tool-path")
-    result = planner.plan(alloc["airs"], alloc["solutions"][k]["sequences"], seed=args.seed, progress=bar.show)
+    result = planner.plan(
+        alloc["airs"], alloc["solutions"][k]["sequences"], seed=args.seed, progress=bar.show, max_steps=args.steps
+    )
     result.seconds["scene"] = scene_seconds
     ref_file = None
     if data.get("instance_file") and not args.instance:
@@ -116,7 +121,8 @@ def cmd_plan(args) -> int:
     save_plan(plan, args.output)
     print(
         f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
-        f"{len(plan.times)} steps, {result.base_moves} base moves; planned in {t1 - t0:.1f} s "
+        f"{len(plan.times)} steps{f' (the first {args.steps} only)' if args.steps else ''}, {result.base_moves} base "
+        f"moves; planned in {t1 - t0:.1f} s "
         f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
         f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), validated in "
         f"{time.perf_counter() - t1:.1f} s"

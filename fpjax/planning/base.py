@@ -213,7 +213,8 @@ class BasePlacer:
 
     def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, ik_first: bool = False):
         """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
-        waypoint is tried inside the placing margins first, then within the full joint limits. A base
+        waypoint is tried from the previous joints inside the placing margins, then within the full joint
+        limits, then from every other start inside the margins, then within the full limits. A base
         from which some waypoint's wrist arc lies wholly outside the arm's reach is skipped at once (no
         joint angles reach it; pruning at the reach rows' 97 % lost tool-paths the arm lays at its limits)."""
         problem = self.problem
@@ -232,23 +233,25 @@ class BasePlacer:
         starts = [np.concatenate([base, q, [1.0]]) for q in guesses]
         paths_checked = 0
         tried = 0
-        for placing in (True, False):
-            lower, upper = self.problem.bounds(base, base_free=False, placing=placing)
-            for x0 in starts:
-                tried += 1
-                sol = s.solve_step(jnp.asarray(x0), lower, upper, params)
-                if not feasible(sol):
-                    continue
-                path = s.solve_path(
-                    sol.x, full_lower, full_upper, params._replace(q_prev=jnp.asarray(q_prev)), wp, nm, dr
-                )
-                violation = np.asarray(path.violation)
-                if violation.max() <= FEASIBLE:
-                    return path, tried
-                self._keep_partial(path, violation)
-                paths_checked += 1
-                if paths_checked == PATHS_PER_BASE:
-                    return None, tried
+        margins = {placing: self.problem.bounds(base, base_free=False, placing=placing) for placing in (True, False)}
+        # The previous joints within both bounds first (often all the placing guesses fail and the
+        # previous joints within the full limits succeed), then every other start within each.
+        attempts = [(True, starts[0]), (False, starts[0])]
+        attempts += [(placing, x0) for placing in (True, False) for x0 in starts[1:]]
+        for placing, x0 in attempts:
+            lower, upper = margins[placing]
+            tried += 1
+            sol = s.solve_step(jnp.asarray(x0), lower, upper, params)
+            if not feasible(sol):
+                continue
+            path = s.solve_path(sol.x, full_lower, full_upper, params._replace(q_prev=jnp.asarray(q_prev)), wp, nm, dr)
+            violation = np.asarray(path.violation)
+            if violation.max() <= FEASIBLE:
+                return path, tried
+            self._keep_partial(path, violation)
+            paths_checked += 1
+            if paths_checked == PATHS_PER_BASE:
+                return None, tried
         return None, tried
 
     def _keep_partial(self, path, violation):

@@ -1,0 +1,140 @@
+"""What every study shares: its run folder, resuming finished stages, the commands it runs, and the
+figures and tables it makes from the files it wrote (never from memory: the report is what the files say)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from fpjax.cli import main as fpjax_main
+from fpjax.files import read_json, write_json_atomic
+
+UNITS = {"makespan": "s", "min_distance": "m", "consecutive_distance": "m", "reachability": "m"}
+DIGITS = {"makespan": 1, "min_distance": 3, "consecutive_distance": 2, "reachability": 1}
+
+
+def fmt(name: str, value) -> str:
+    return "-" if value is None else f"{value:.{DIGITS[name]}f}"
+
+
+class RunFolder:
+    """`runs/NAME/`: the files of one study and `stages.json`, what made each finished stage. A stage
+    whose file exists and was made by the same settings is skipped when the study runs again."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self._stages_file = self.path / "stages.json"
+        self.stages = read_json(self._stages_file) if self._stages_file.exists() else {}
+
+    def __truediv__(self, name: str) -> Path:
+        return self.path / name
+
+    def done(self, stage: str, settings: dict, *files: str) -> bool:
+        return self.stages.get(stage) == settings and all((self.path / f).exists() for f in files)
+
+    def finish(self, stage: str, settings: dict) -> None:
+        self.stages[stage] = settings
+        write_json_atomic(self._stages_file, self.stages)
+
+
+def run_fpjax(args: list[str], log: Path) -> int:
+    """One fpjax command in this process (compiled functions are shared between stages and studies);
+    its output goes to `log` and is echoed."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = fpjax_main([str(a) for a in args])
+    log.write_text("$ fpjax " + " ".join(map(str, args)) + "\n" + out.getvalue())
+    print(out.getvalue(), end="")
+    return code
+
+
+def best_index(solutions: list[dict], name: str) -> int:
+    pick = max if name == "min_distance" else min
+    return pick(range(len(solutions)), key=lambda i: solutions[i]["objectives"][name])
+
+
+def markdown_table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def pareto_figure(alloc: dict, path: Path) -> None:
+    """The front projected on makespan against each other objective, the chosen solution marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = alloc["objectives"]
+    values = {n: np.array([s["objectives"][n] for s in alloc["solutions"]]) for n in names}
+    x_name = "makespan" if "makespan" in names else names[0]
+    others = [n for n in names if n != x_name] or [x_name]
+    fig, axes = plt.subplots(1, len(others), figsize=(4.2 * len(others), 3.6), squeeze=False)
+    for ax, name in zip(axes[0], others):
+        ax.scatter(values[x_name], values[name], s=14, color="tab:blue", label="front")
+        c = alloc["chosen"]
+        ax.scatter([values[x_name][c]], [values[name][c]], s=70, facecolor="none", edgecolor="tab:red", label="chosen")
+        ax.set_xlabel(f"{x_name} [{UNITS[x_name]}]")
+        ax.set_ylabel(f"{name} [{UNITS[name]}]")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def gantt_figure(alloc: dict, k: int, path: Path) -> None:
+    """Solution k's schedule per AIR: the transition before each tool-path, its idle wait, its laying."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    airs = alloc["airs"]
+    rows = alloc["solutions"][k]["schedule"]
+    fig, ax = plt.subplots(figsize=(10, 0.6 + 0.55 * len(airs)))
+    for r in rows:
+        i, start, finish, idle = r["air"], r["start"], r["finish"], r["idle"]
+        t = airs[i]["transition_time"]
+        ax.barh(i, t, left=start - idle - t, color="0.75", height=0.6)
+        if idle > 0:
+            ax.barh(i, idle, left=start - idle, color="tab:red", height=0.6)
+        ax.barh(i, finish - start, left=start, color="tab:blue", height=0.6)
+    ax.set_yticks(range(len(airs)), [a["name"] for a in airs])
+    ax.invert_yaxis()
+    ax.set_xlabel("time [s]")
+    ax.set_title("laying (blue), transition (grey), idle (red)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def command_line(module: str, mode: str) -> str:
+    return f"python -m experiments.{module}" + ("" if mode == "default" else f" --{mode}")
+
+
+def cli(module: str, configs: dict, main) -> int:
+    """`python -m experiments.NAME [--quick | --full] [--out DIR]`."""
+    parser = argparse.ArgumentParser(prog=f"python -m experiments.{module}", description=(main.__doc__ or "").strip())
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a minute-long run (what the tests run)")
+    size.add_argument("--full", action="store_true", help="the paper's scale (meant for a GPU)")
+    parser.add_argument("--out", help="run folder (default runs/NAME, runs/NAME-quick or runs/NAME-full)")
+    args = parser.parse_args()
+    mode = "quick" if args.quick else "full" if args.full else "default"
+    config = configs[mode]
+    if args.out:
+        config = dataclasses.replace(config, out=args.out)
+    return main(config)
+
+
+def dumps(data) -> str:
+    return json.dumps(data, sort_keys=True)

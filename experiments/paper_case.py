@@ -1,0 +1,164 @@
+"""A case study of both stages on a built-in part with mobile AIRs (the paper's Sections 7.1 and 7.2):
+Stage 1's front and its Table 2 beside the paper's, Stage 2's validated plan of the chosen solution, the
+figures, and `report.md`, all in the study's run folder; the report is made from the files alone."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from experiments.common import (
+    UNITS,
+    RunFolder,
+    best_index,
+    command_line,
+    fmt,
+    gantt_figure,
+    markdown_table,
+    pareto_figure,
+    run_fpjax,
+)
+from fpjax.files import read_json
+from fpjax.surfaces import PAPER_PARTS
+
+
+@dataclass(frozen=True)
+class PaperTable:
+    """The paper's Table 2 numbers for a case study (None where it gives none)."""
+
+    section: str
+    chosen: dict[str, float]
+    best: dict[str, float]
+
+
+@dataclass(frozen=True)
+class CaseConfig:
+    module: str  # the study (experiments.MODULE), its run folder runs/MODULE by default
+    part: str  # dome or curved
+    airs: int = 2
+    objectives: tuple[str, ...] = ("makespan", "min_distance", "consecutive_distance")
+    population: int = 200
+    generations: int = 500
+    seed: int = 0
+    plan_steps: int | None = None  # None: the whole plan; N: only its first N steps (quick runs)
+    mode: str = "default"  # the preset that made it, for the report's command line
+    out: str | None = None
+
+    @property
+    def folder(self) -> str:
+        return self.out or f"runs/{self.module}" + ("" if self.mode == "default" else f"-{self.mode}")
+
+
+def run_case(config: CaseConfig, paper: PaperTable) -> int:
+    """Both stages (each skipped when its file is there from the same settings), then figures and report.
+    Returns 0 when the plan is feasible, 1 when not (the report says which waypoints failed)."""
+    run = RunFolder(config.folder)
+    stage1 = {
+        "part": config.part,
+        "airs": config.airs,
+        "objectives": list(config.objectives),
+        "population": config.population,
+        "generations": config.generations,
+        "seed": config.seed,
+    }
+    if not run.done("allocation", stage1, "allocation.json"):
+        args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
+        args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
+        run_fpjax(args + ["--quiet", "-o", run / "allocation.json"], run / "allocation.log")
+        run.finish("allocation", stage1)
+    stage2 = {**stage1, "plan_steps": config.plan_steps}
+    if not run.done("plan", stage2, "plan.json"):
+        args = ["plan", run / "allocation.json", "--quiet", "-o", run / "plan.json"]
+        run_fpjax(args + (["--steps", config.plan_steps] if config.plan_steps else []), run / "plan.log")
+        run.finish("plan", stage2)
+    write_report(run.path, paper, command_line(config.module, config.mode))
+    print(f"wrote {run / 'report.md'}")
+    return 0 if read_json(run / "plan.json")["report"]["feasible"] else 1
+
+
+def write_report(folder: Path, paper: PaperTable, command: str) -> str:
+    """report.md and its figures from allocation.json and plan.json in `folder`."""
+    folder = Path(folder)
+    alloc, plan = read_json(folder / "allocation.json"), read_json(folder / "plan.json")
+    pareto_figure(alloc, folder / "pareto.png")
+    gantt_figure(alloc, alloc["chosen"], folder / "gantt.png")
+    part = PAPER_PARTS[alloc["instance"]]
+    names, sols, k = alloc["objectives"], alloc["solutions"], alloc["chosen"]
+    run, lb = alloc["run"], alloc["lower_bound"]
+    n = len(alloc["airs"])
+    head = [""] + [f"{name} [{UNITS[name]}]" for name in names]
+    rows = [[f"chosen (#{k}), fpjax"] + [fmt(m, sols[k]["objectives"][m]) for m in names]]
+    rows.append(["chosen, paper"] + [fmt(m, paper.chosen.get(m)) for m in names])
+    for name in names:
+        b = best_index(sols, name)
+        rows.append([f"best {name} (#{b}), fpjax"] + [fmt(m, sols[b]["objectives"][m]) for m in names])
+        rows.append([f"best {name}, paper"] + [fmt(m, paper.best.get(name) if m == name else None) for m in names])
+    best_t = min(s["objectives"]["makespan"] for s in sols) if "makespan" in names else None
+    work = sum(row["finish"] - row["start"] for row in sols[k]["schedule"])
+    single = work + sum(alloc["airs"][row["air"]]["transition_time"] for row in sols[k]["schedule"])
+    rep = plan["report"]
+    steps = len(plan["steps"])
+    planned = {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}
+    total = int(part.build()[0].waypoint_mask.sum())
+    lines = [
+        f"# {part.paper_case}: the {alloc['instance']}, {n} mobile AIRs ({paper.section} of the paper)",
+        "",
+        f"Made by `{command}`: objectives {', '.join(names)}; population {run['population']}, "
+        f"{run['generations']} generations, seed {run['seed']}. Files: `allocation.json`, `plan.json` "
+        "(and the commands' output in `allocation.log`, `plan.log`).",
+        "",
+        "## Stage 1: tool-path allocation (the paper's Table 2)",
+        "",
+        markdown_table(head, rows),
+        "",
+        f"Lower bound on the makespan: {lb['makespan']:.1f} s (work / n {lb['work']:.1f} s, longest "
+        f"prerequisite chain {lb['chain']:.1f} s)"
+        + (f"; best makespan {100 * (best_t / lb['makespan'] - 1):.2f} % above it." if best_t else "."),
+        f"The front holds {len(sols)} solutions.",
+        "",
+        "![front](pareto.png)",
+        "",
+        f"Our {alloc['instance']} laid by one AIR takes {single:.1f} s (the paper: "
+        f"{part.paper_single_air_time:.0f} s); docs/parts.md says why the two parts differ, so makespans "
+        "compare through their ratio to that time rather than one to one.",
+        "",
+        "## Stage 2: coordinated path planning of the chosen solution",
+        "",
+        f"{steps} steps, {len(planned)} of the part's {total} waypoints planned"
+        + ("" if len(planned) == total else " (a partial plan: the quick preset plans the first steps only)")
+        + "; "
+        + (
+            "**every constraint holds**."
+            if rep["feasible"]
+            else f"**not feasible**: {len(rep['unreached'])} waypoints unreached."
+        ),
+        "",
+        markdown_table(
+            ["constraint", "worst value", "bound"],
+            [[c, f"{v:.6g}", f"{rep['bounds'].get(c, '')}"] for c, v in sorted(rep["worst"].items())],
+        ),
+        "",
+        "Schedule of the chosen solution:",
+        "",
+        "![schedule](gantt.png)",
+        "",
+    ]
+    if rep["unreached"]:
+        lines += ["Unreached:", ""] + [
+            f"- step {u['step']}, AIR {u['air']}, {u['toolpath']} waypoint {u['waypoint']}" for u in rep["unreached"]
+        ]
+    text = "\n".join(lines) + "\n"
+    (folder / "report.md").write_text(text)
+    return text
+
+
+def presets(module: str, part: str) -> dict[str, CaseConfig]:
+    """Default (a few minutes on 2 cores), quick (about a minute: a small search, the plan's first steps)
+    and full (a search five times wider and ten times longer, meant for a GPU)."""
+    default = CaseConfig(module=module, part=part)
+    return {
+        "default": default,
+        "quick": dataclasses.replace(default, population=40, generations=20, plan_steps=12, mode="quick"),
+        "full": dataclasses.replace(default, population=1000, generations=5000, mode="full"),
+    }

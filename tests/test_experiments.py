@@ -1,0 +1,68 @@
+"""The case studies' quick presets end to end: both stages, the report's tables from the files, resuming
+a finished run, and the report following the files when they change."""
+
+import dataclasses
+import json
+
+import pytest
+
+from experiments import case_study_2
+from experiments.common import fmt
+from experiments.paper_case import write_report
+from fpjax.cli import main
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "case_study_2-quick"
+    code = case_study_2.main(dataclasses.replace(case_study_2.QUICK, out=str(out)))
+    return out, code
+
+
+def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
+    out, code = quick_run
+    for name in ("allocation.json", "plan.json", "report.md", "pareto.png", "gantt.png", "stages.json"):
+        assert (out / name).stat().st_size > 0
+    alloc = json.loads((out / "allocation.json").read_text())
+    plan = json.loads((out / "plan.json").read_text())
+    assert code == (0 if plan["report"]["feasible"] else 1)
+    assert alloc["run"]["population"] == 40 and alloc["run"]["generations"] == 20
+    assert len(plan["steps"]) == 12  # the quick preset plans the first 12 steps
+    report = (out / "report.md").read_text()
+    # Table 2's rows are the file's numbers, beside the paper's.
+    k = alloc["chosen"]
+    chosen = alloc["solutions"][k]["objectives"]
+    row = f"| chosen (#{k}), fpjax | " + " | ".join(fmt(n, chosen[n]) for n in alloc["objectives"]) + " |"
+    assert row in report
+    assert "| chosen, paper | 1009.0 | 0.410 | 9.75 |" in report
+    best = min(s["objectives"]["makespan"] for s in alloc["solutions"])
+    assert best >= alloc["lower_bound"]["makespan"] - 1e-9
+    best_row = next(line for line in report.splitlines() if line.startswith("| best makespan (#"))
+    assert best_row.split(" | ")[1] == fmt("makespan", best)
+    assert "| best makespan, paper | 982.0 | - | - |" in report
+    assert f"{len(plan['steps'])} steps" in report
+    assert "python -m experiments.case_study_2 --quick" in report
+
+
+def test_report_follows_the_files_and_a_finished_run_is_skipped(quick_run, tmp_path, capsys):
+    out, _ = quick_run
+    # Resumed: both stages are found done (same settings), so nothing is recomputed and the files stay.
+    before = {n: (out / n).read_bytes() for n in ("allocation.json", "plan.json")}
+    assert case_study_2.main(dataclasses.replace(case_study_2.QUICK, out=str(out))) in (0, 1)
+    printed = capsys.readouterr().out
+    assert f"wrote {out / 'allocation.json'}" not in printed and f"wrote {out / 'plan.json'}" not in printed
+    assert f"wrote {out / 'report.md'}" in printed
+    assert {n: (out / n).read_bytes() for n in before} == before
+    # A copy whose chosen makespan is edited: the regenerated report shows the edited number.
+    for name in ("allocation.json", "plan.json"):
+        (tmp_path / name).write_bytes((out / name).read_bytes())
+    alloc = json.loads((tmp_path / "allocation.json").read_text())
+    alloc["solutions"][alloc["chosen"]]["objectives"]["makespan"] = 1234.5
+    (tmp_path / "allocation.json").write_text(json.dumps(alloc))
+    text = write_report(tmp_path, case_study_2.PAPER, "test")
+    assert f"| chosen (#{alloc['chosen']}), fpjax | 1234.5 |" in text
+
+
+def test_experiment_command_refuses_an_unknown_study(capsys):
+    assert main(["experiment", "case_study_9"]) == 2
+    assert "unknown study 'case_study_9'" in capsys.readouterr().err

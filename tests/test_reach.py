@@ -36,9 +36,8 @@ def test_arm_lengths_from_the_urdf(robot):
     assert arm.nearest == pytest.approx(
         np.sqrt(0.85 - 0.84 * np.cos(np.radians(75))), abs=1e-9
     )  # the URDF's limit is 105 deg to 10 digits
-    np.testing.assert_allclose(
-        np.degrees([arm.tilt_limit, arm.elbow_limit, arm.wrist_limit]), [110, 105, 102], atol=1e-8
-    )
+    np.testing.assert_allclose(np.degrees(arm.joint_upper), [180, 110, 105, 175, 102, 175], atol=1e-8)
+    np.testing.assert_allclose(arm.joint_lower, -arm.joint_upper)
 
 
 def test_wrist_range_equals_brute_force_over_the_arc():
@@ -118,7 +117,9 @@ def test_joint_reach_rejects_pressing_down_on_a_table_above_the_head_hand_worked
     assert within_reach(arm, (0.0, 0.0, 0.0), 0.0, frames, np.radians(45))
     assert not joint_reach(arm, arm.shoulder, frames, np.radians(45))[0, 0]
     # A wrist that bends all the way round would reach it: the wrist's limit is what rules it out.
-    assert joint_reach(dataclasses.replace(arm, wrist_limit=np.pi), arm.shoulder, frames, np.radians(45))[0, 0]
+    loose = dataclasses.replace(arm, joint_lower=arm.joint_lower.copy(), joint_upper=arm.joint_upper.copy())
+    loose.joint_lower[4], loose.joint_upper[4] = -np.pi, np.pi
+    assert joint_reach(loose, arm.shoulder, frames, np.radians(45))[0, 0]
 
 
 def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(robot):

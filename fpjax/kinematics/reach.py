@@ -37,10 +37,8 @@ class ArmReach:
     nearest: float  # m shoulder to wrist, the elbow at its limit
     farthest: float  # m shoulder to wrist, stretched
     shoulder_link: int  # index of the shoulder's link in the chain
-    tilt_limit: float  # rad: joint 2, the upper arm's largest angle from vertical (joint 1 turns it anywhere)
-    elbow_limit: float  # rad: joint 3, the forearm's largest angle from the upper arm
-    wrist_limit: float  # rad: joint 5, the tool's largest angle from the forearm (joint 4 picks the plane)
-    turn_limit: np.ndarray  # [2] rad: joints 4 and 6 (about the tool's axis)
+    joint_lower: np.ndarray  # [dof] rad: the joint limits (joint 2 tilts the upper arm from vertical, 3 bends
+    joint_upper: np.ndarray  # the elbow, 5 the wrist; 4 and 6 turn about the tool's axis)
 
     @classmethod
     def of(cls, robot: Robot) -> ArmReach:
@@ -53,11 +51,10 @@ class ArmReach:
         a = float(np.linalg.norm(p[elbow] - p[shoulder]))
         b = float(np.linalg.norm(p[wrist] - p[elbow]))
         tool = float(np.linalg.norm(p[-1] - p[wrist]))
-        limit = [min(np.pi, max(abs(chain.dof_lower[i]), abs(chain.dof_upper[i]))) for i in range(chain.dof)]
-        nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(limit[2])))
-        return cls(
-            p[shoulder], a, b, tool, nearest, a + b, shoulder, limit[1], limit[2], limit[4], np.array(limit)[[3, 5]]
-        )
+        bend = min(np.pi, max(abs(chain.dof_lower[2]), abs(chain.dof_upper[2])))
+        nearest = float(np.sqrt(a * a + b * b + 2 * a * b * np.cos(bend)))
+        lower, upper = np.array(chain.dof_lower, float), np.array(chain.dof_upper, float)
+        return cls(p[shoulder], a, b, tool, nearest, a + b, shoulder, lower, upper)
 
 
 def arc_frames(waypoints, normals, directions, lift: float) -> np.ndarray:
@@ -135,9 +132,8 @@ def joint_reach(
     local[..., 0, :] += arm.shoulder - shoulders  # the roller's centre in each base_top frame
     q, distance = roller_solutions(arm, local, np.linspace(-max_pitch, max_pitch, samples))
     stretch = (distance <= fraction * arm.farthest) & (distance >= arm.nearest / fraction)
-    bends = np.array([arm.tilt_limit, arm.elbow_limit, arm.wrist_limit]) - margin
-    within = np.all(np.abs(q[..., [1, 2, 4]]) <= bends, axis=-1)
-    within &= np.all(np.abs(q[..., [3, 5]]) <= arm.turn_limit, axis=-1)
+    margins = np.where(np.isin(np.arange(len(arm.joint_lower)), [1, 2, 4]), margin, 0.0)
+    within = np.all((q >= arm.joint_lower + margins) & (q <= arm.joint_upper - margins), axis=-1)
     return np.any(stretch & np.any(within, axis=-1), axis=-1)
 
 

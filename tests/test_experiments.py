@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from experiments import case_study_2
+from experiments import case_study_2, case_study_3
 from experiments.common import fmt
 from experiments.paper_case import write_report
 from fpjax.cli import main
@@ -66,3 +66,22 @@ def test_report_follows_the_files_and_a_finished_run_is_skipped(quick_run, tmp_p
 def test_experiment_command_refuses_an_unknown_study(capsys):
     assert main(["experiment", "case_study_9"]) == 2
     assert "unknown study 'case_study_9'" in capsys.readouterr().err
+
+
+def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the_bound(tmp_path):
+    out = tmp_path / "cs3"
+    assert case_study_3.main(dataclasses.replace(case_study_3.QUICK, out=str(out))) == 0
+    rows = case_study_3.sweep_rows(out, "dome", (1, 2, 3))
+    assert [r["airs"] for r in rows] == [1, 2, 3]
+    best = [r["best"] for r in rows]
+    assert best[0] > best[1] > best[2]
+    for r in rows:
+        alloc = json.loads((out / f"dome-{r['airs']}-airs.json").read_text())
+        assert r["best"] == min(s["objectives"]["makespan"] for s in alloc["solutions"])
+        assert r["best"] >= alloc["lower_bound"]["makespan"] - 1e-9 >= r["ideal"] - 1e-6
+        assert abs(r["single"] - 1874.0) < 0.1  # the dome's one-AIR time (docs/parts.md)
+    # One AIR has nothing to share: its makespan is the one-AIR time.
+    assert abs(best[0] - rows[0]["single"]) < 1e-6
+    report = (out / "report.md").read_text()
+    assert f"| 2 | {best[1]:.1f} | {rows[1]['ideal']:.1f} |" in report
+    assert (out / "makespan_vs_airs.png").stat().st_size > 0

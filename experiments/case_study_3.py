@@ -34,7 +34,8 @@ class Config:
 
 
 DEFAULT = Config()
-QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2, 3), population=16, generations=4, mode="quick")
+# quick: population 40 as case study 2's quick run, so its compiled 2-AIR search is reused
+QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=4, mode="quick")
 FULL = dataclasses.replace(DEFAULT, population=1000, generations=5000, mode="full")
 CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 

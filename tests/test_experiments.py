@@ -68,13 +68,13 @@ def test_experiment_command_refuses_an_unknown_study(capsys):
     assert "unknown study 'case_study_9'" in capsys.readouterr().err
 
 
-def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the_bound(tmp_path):
+def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the_bound(quick_run, tmp_path):
     out = tmp_path / "cs3"
     assert case_study_3.main(dataclasses.replace(case_study_3.QUICK, out=str(out))) == 0
-    rows = case_study_3.sweep_rows(out, "dome", (1, 2, 3))
-    assert [r["airs"] for r in rows] == [1, 2, 3]
+    rows = case_study_3.sweep_rows(out, "dome", (1, 2))
+    assert [r["airs"] for r in rows] == [1, 2]
     best = [r["best"] for r in rows]
-    assert best[0] > best[1] > best[2]
+    assert best[0] > best[1]
     for r in rows:
         alloc = json.loads((out / f"dome-{r['airs']}-airs.json").read_text())
         assert r["best"] == min(s["objectives"]["makespan"] for s in alloc["solutions"])

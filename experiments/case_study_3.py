@@ -12,7 +12,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.common import RunFolder, cli, command_line, markdown_table, run_fpjax
+from experiments.common import RunFolder, cli, command_line, markdown_table, one_air_time, run_fpjax
 from fpjax.files import read_json
 from fpjax.surfaces import PAPER_PARTS
 
@@ -70,8 +70,7 @@ def sweep_rows(folder: Path, part: str, airs) -> list[dict]:
     rows = []
     for n in airs:
         alloc = read_json(Path(folder) / f"{part}-{n}-airs.json")
-        schedule = alloc["solutions"][0]["schedule"]
-        single = sum(r["finish"] - r["start"] + alloc["airs"][r["air"]]["transition_time"] for r in schedule)
+        single = one_air_time(alloc)
         best = min(s["objectives"]["makespan"] for s in alloc["solutions"])
         rows.append(
             {"airs": n, "best": best, "ideal": single / n, "bound": alloc["lower_bound"]["makespan"], "single": single}

@@ -7,7 +7,6 @@ import argparse
 import contextlib
 import dataclasses
 import io
-import json
 from pathlib import Path
 
 import numpy as np
@@ -136,5 +135,9 @@ def cli(module: str, configs: dict, main) -> int:
     return main(config)
 
 
-def dumps(data) -> str:
-    return json.dumps(data, sort_keys=True)
+def one_air_time(alloc: dict, k: int = 0) -> float:
+    """s: every tool-path laid and every transition made by one AIR, from solution k's schedule (any
+    solution: it is the same work)."""
+    return sum(
+        r["finish"] - r["start"] + alloc["airs"][r["air"]]["transition_time"] for r in alloc["solutions"][k]["schedule"]
+    )

@@ -16,6 +16,7 @@ from experiments.common import (
     fmt,
     gantt_figure,
     markdown_table,
+    one_air_time,
     pareto_figure,
     run_fpjax,
 )
@@ -97,8 +98,7 @@ def write_report(folder: Path, paper: PaperTable, command: str) -> str:
         rows.append([f"best {name} (#{b}), fpjax"] + [fmt(m, sols[b]["objectives"][m]) for m in names])
         rows.append([f"best {name}, paper"] + [fmt(m, paper.best.get(name) if m == name else None) for m in names])
     best_t = min(s["objectives"]["makespan"] for s in sols) if "makespan" in names else None
-    work = sum(row["finish"] - row["start"] for row in sols[k]["schedule"])
-    single = work + sum(alloc["airs"][row["air"]]["transition_time"] for row in sols[k]["schedule"])
+    single = one_air_time(alloc, k)
     rep = plan["report"]
     steps = len(plan["steps"])
     planned = {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}

@@ -181,7 +181,7 @@ def test_closed_form_guesses_lay_every_waypoint_on_their_branch_within_the_limit
     n = np.tile([0.3, 0.0, 0.95] / np.linalg.norm([0.3, 0.0, 0.95]), (3, 1))
     d = laying_directions(w, n)
     q_prev = np.array([0.3, 0.4, 1.0, 0.0, 0.8, 0.0])
-    guesses = ik_guesses(problem, base, 0.3, w, n, d, q_prev)
+    guesses = ik_guesses(problem, base, 0.3, problem.reach_targets(w, n, d), q_prev)
     assert len(guesses) == 3
     robot = problem.robot
     for q in guesses:

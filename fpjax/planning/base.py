@@ -29,7 +29,7 @@ import numpy as np
 from evosax.algorithms import CMA_ES
 
 from fpjax.kinematics.arm_ik import roller_solutions
-from fpjax.kinematics.reach import arc_frames, within_reach
+from fpjax.kinematics.reach import within_reach
 from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
@@ -113,16 +113,16 @@ IK_GUESSES = 3
 IK_MARGIN = np.radians(1.0)  # inside the joint limits
 
 
-def ik_guesses(problem: StepProblem, base, base_z, waypoints, normals, directions, q_prev) -> list[np.ndarray]:
+def ik_guesses(problem: StepProblem, base, base_z, frames, q_prev) -> list[np.ndarray]:
     """Up to `IK_GUESSES` joint vectors that lay a tool-path's first waypoint exactly from `base`
     (closed-form inverse kinematics, kinematics/arm_ik.py, over sampled pitches), each from a family of
     solutions (elbow, arm turned back, wrist bend, roller axis) that stays within the joint limits at
     every waypoint of the tool-path, so that following it on does not have to change branch: first the
     one nearest `q_prev`, then those farthest inside the limits of joints 2, 3 and 5 along the path.
-    Collisions are left to the solver."""
+    `frames` [M, 3, 3]: the tool-path's wrist arcs (`problem.reach_targets`). Collisions are left to the solver."""
     c, s = np.cos(base[2]), np.sin(base[2])
     to_base = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world to base_top axes
-    frames = arc_frames(waypoints, normals, directions, problem.roller_lift)
+    frames = np.array(frames, float)
     frames[:, 0] -= np.array([base[0], base[1], base_z])
     frames = frames @ to_base.T
     pitch = np.radians(problem.limits.pitch_deg) - 10 * ANGLE_MARGIN
@@ -226,7 +226,7 @@ class BasePlacer:
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
         q_start = x[N_BASE : N_BASE + N_JOINTS]
         guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], q_start)
-        exact = ik_guesses(self.problem, base, base_z, wp, nm, dr, q_start)
+        exact = ik_guesses(self.problem, base, base_z, frames, q_start)  # the arcs of the reach test above
         # A fixed base has no other candidate: its exact solutions first. A mobile one tries them last
         # (measured: first, they made the dome's compiled plan 82 s instead of 69 s, in failed path checks).
         guesses = guesses[:1] + exact + guesses[1:] if ik_first else guesses + exact

@@ -13,6 +13,7 @@ from fpjax.kinematics.reach import (
     REACH_FRACTION,
     ArmReach,
     arc_frames,
+    beyond_every_base,
     fixed_base_reach,
     joint_reach,
     reachable_toolpaths,
@@ -143,3 +144,28 @@ def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(rob
             np.testing.assert_allclose(t[:3, 3], centre[i], atol=1e-9)
             np.testing.assert_allclose(t[:3, 2], -minus_z[i], atol=1e-9)
             assert abs(t[:3, 1] @ y[i]) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_beyond_every_base_matches_the_sampled_arcs_heights(robot):
+    # Reference: the arc's height sampled finely in phi; a tool-path is beyond every base exactly when
+    # some arc's nearest height to the shoulder exceeds the stretch (sampling can only overestimate it).
+    arm = ArmReach.of(robot)
+    rng = np.random.default_rng(5)
+    pitch = np.radians(45)
+    phis = np.linspace(-pitch, pitch, 20001)
+    shoulder_z = 0.3 + arm.shoulder[2]
+    for _ in range(200):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = np.cross(n, rng.normal(size=3))
+        centre = [0.0, 0.0, shoulder_z + rng.uniform(-2.2, 2.2)]
+        frames = arc_frames([centre], [n], [d / np.linalg.norm(d)], 0.0)
+        heights = frames[0, 0, 2] + arm.tool * (np.cos(phis) * frames[0, 1, 2] + np.sin(phis) * frames[0, 2, 2])
+        gap = np.maximum(np.maximum(heights.min() - shoulder_z, shoulder_z - heights.max()), 0.0)
+        if abs(gap - arm.farthest) > 1e-6:  # away from the boundary, where sampling decides
+            assert beyond_every_base(arm, 0.3, frames, pitch) == (gap > arm.farthest)
+    # Hand-worked: a waypoint 3 m above the shoulder on an upward face: the wrist is 3 + 0.34 cos(phi) m up.
+    frames = arc_frames([[5.0, 1.0, shoulder_z + 3.0]], [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]], 0.0)
+    assert beyond_every_base(arm, 0.3, frames, pitch)
+    frames = arc_frames([[5.0, 1.0, shoulder_z + 1.0]], [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]], 0.0)
+    assert not beyond_every_base(arm, 0.3, frames, pitch)

@@ -96,6 +96,21 @@ def within_reach(arm: ArmReach, base, base_z: float, frames, max_pitch: float, f
     return bool(np.all((near <= fraction * arm.farthest) & (far >= arm.nearest / fraction)))
 
 
+def beyond_every_base(arm: ArmReach, base_z: float, frames, max_pitch: float) -> bool:
+    """Whether some wrist arc of `frames` [M, 3, 3] lies wholly farther above or below the shoulder than
+    the arm's stretch: then no base pose at height base_z (anywhere, any yaw) reaches that tool-path."""
+    z = base_z + arm.shoulder[2]
+    c, n, e = frames[..., 0, 2], frames[..., 1, 2], frames[..., 2, 2]
+    # The arc's height c + tool (cos(phi) n + sin(phi) e) = c + tool r cos(phi - alpha), |phi| <= max_pitch.
+    r, alpha = np.hypot(n, e), np.arctan2(e, n)
+    ends = np.stack([np.cos(-max_pitch - alpha), np.cos(max_pitch - alpha)], axis=-1)
+    top = np.where(np.abs(alpha) <= max_pitch, 1.0, ends.max(axis=-1))  # cos at alpha, inside the range
+    bottom = np.where(np.abs(np.pi - np.abs(alpha)) <= max_pitch, -1.0, ends.min(axis=-1))
+    high, low = c + arm.tool * r * top, c + arm.tool * r * bottom
+    gap = np.maximum(np.maximum(low - z, z - high), 0.0)
+    return bool(np.any(gap > arm.farthest))
+
+
 def reachable_toolpaths(
     instance, robot: Robot, base_tops, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
 ) -> np.ndarray:

@@ -29,7 +29,7 @@ import numpy as np
 from evosax.algorithms import CMA_ES
 
 from fpjax.kinematics.arm_ik import roller_solutions
-from fpjax.kinematics.reach import within_reach
+from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
@@ -277,6 +277,9 @@ class BasePlacer:
         path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, ik_first=not mobile)
         if path is not None or not mobile:
             return self._result(path, x_prev, tried)
+        frames = self.problem.reach_targets(wp, nm, dr)
+        if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):
+            return self._result(None, x_prev, tried)  # certain: no base pose reaches it, so no search
         s = self.solver
         lower, upper = self.problem.bounds(base_prev, base_free=True)
         params = s.params(

@@ -1,6 +1,7 @@
-"""Case study 3, Comparison 5: the best makespan on the front for 1 to 6 mobile AIRs on both parts, beside
-the ideal makespan (the one-AIR time over n; the paper's Fig. 16) and fpjax's lower bound. Comparisons 1 to
-4 of the paper's Section 7.3 are not here yet (Comparison 1's fixed bases: docs/model.md, Known limits).
+"""Case study 3, the paper's Section 7.3: Comparisons 1 to 4 (the dome searched with fixed bases and
+objective 4, without objective 3, for makespan only, for min distance only; experiments/ablations.py), and
+Comparison 5: the best makespan on the front for 1 to 6 mobile AIRs on both parts, beside the ideal makespan
+(the one-AIR time over n; the paper's Fig. 16) and fpjax's lower bound.
 
     python -m experiments.case_study_3 [--quick | --full]
 """
@@ -12,6 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from experiments.ablations import measure, report_lines, run_ablations
 from experiments.common import RunFolder, cli, command_line, markdown_table, one_air_time, run_fpjax
 from fpjax.files import read_json
 from fpjax.surfaces import PAPER_PARTS
@@ -41,24 +43,24 @@ CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 
 
 def main(config: Config = DEFAULT) -> int:
-    """Comparison 5: one allocation per part and number of AIRs (each skipped when done), then the report."""
+    """Comparisons 1 to 5: one allocation per comparison, part and number of AIRs (each skipped when done),
+    the comparisons' solutions measured on every objective, then the report."""
     run = RunFolder(config.folder)
-    for part in config.parts:
-        for n in config.airs:
-            name = f"{part}-{n}-airs.json"
-            settings = {
-                "objectives": list(config.objectives),
-                "population": config.population,
-                "generations": config.generations,
-                "seed": config.seed,
-            }
-            if run.done(name, settings, name):
-                continue
-            args = ["allocate", part, "--airs", n, "--objectives", ",".join(config.objectives)]
-            args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
-            if run_fpjax(args + ["--quiet", "-o", run / name], run / name.replace(".json", ".log")) != 0:
-                raise RuntimeError(f"fpjax allocate failed: see {run / name.replace('.json', '.log')}")
-            run.finish(name, settings)
+    budget = {"population": config.population, "generations": config.generations, "seed": config.seed}
+    # Comparisons 1 to 4 are read beside the dome's 2-AIR run of Comparison 5 (case study 2's setting).
+    sweep = [(part, n) for part in config.parts for n in config.airs]
+    for part, n in sweep + ([("dome", 2)] if ("dome", 2) not in sweep else []):
+        name = f"{part}-{n}-airs.json"
+        settings = {"objectives": list(config.objectives), **budget}
+        if run.done(name, settings, name):
+            continue
+        args = ["allocate", part, "--airs", n, "--objectives", ",".join(config.objectives)]
+        args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
+        if run_fpjax(args + ["-o", run / name], run / name.replace(".json", ".log")) != 0:
+            raise RuntimeError(f"fpjax allocate failed: see {run / name.replace('.json', '.log')}")
+        run.finish(name, settings)
+    run_ablations(run, budget)
+    measure(run.path)
     write_report(run.path, config.parts, config.airs, command_line("case_study_3", config.mode))
     print(f"wrote {run / 'report.md'}")
     return 0
@@ -87,10 +89,15 @@ def write_report(folder: Path, parts, airs, command: str) -> str:
 
     folder = Path(folder)
     lines = [
-        "# Case study 3, Comparison 5: makespan against the number of AIRs (the paper's Fig. 16)",
+        "# Case study 3: comparisons (the paper's Section 7.3)",
         "",
-        f"Made by `{command}`; files `PART-N-airs.json`. The ideal makespan is the one-AIR time over n (the "
-        "paper's definition); the lower bound is the larger of that and the longest prerequisite chain (docs/model.md).",
+        f"Made by `{command}`.",
+        "",
+        *report_lines(folder),
+        "## Comparison 5: makespan against the number of AIRs (the paper's Fig. 16)",
+        "",
+        "Files `PART-N-airs.json`. The ideal makespan is the one-AIR time over n (the paper's definition); the "
+        "lower bound is the larger of that and the longest prerequisite chain (docs/model.md).",
         "",
     ]
     fig, axes = plt.subplots(1, len(parts), figsize=(4.6 * len(parts), 3.6), squeeze=False)
@@ -98,7 +105,7 @@ def write_report(folder: Path, parts, airs, command: str) -> str:
         rows = sweep_rows(folder, part, airs)
         paper_single = PAPER_PARTS[part].paper_single_air_time
         lines += [
-            f"## {part} (one AIR: {rows[0]['single']:.1f} s; the paper: {paper_single:.0f} s)",
+            f"### {part} (one AIR: {rows[0]['single']:.1f} s; the paper: {paper_single:.0f} s)",
             "",
             markdown_table(
                 ["AIRs", "best makespan [s]", "ideal [s]", "gap to ideal", "lower bound [s]", "paper's ideal [s]"],

@@ -7,6 +7,7 @@ import argparse
 import contextlib
 import dataclasses
 import io
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,9 @@ class RunFolder:
 
 def run_fpjax(args: list[str], log: Path) -> int:
     """One fpjax command in this process (compiled functions are shared between stages and studies);
-    its output goes to `log` and is echoed."""
+    its output goes to `log` and is echoed. Which run is going is said on stderr, and on a terminal the
+    command's own progress bar (generations, tool-paths) follows there."""
+    sys.stderr.write(f"{log.parent.name}/{log.stem}: fpjax {args[0]}\n")
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         code = fpjax_main([str(a) for a in args])

@@ -66,12 +66,12 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     if not run.done("allocation", stage1, "allocation.json"):
         args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
         args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
-        if run_fpjax(args + ["--quiet", "-o", run / "allocation.json"], run / "allocation.log") != 0:
+        if run_fpjax(args + ["-o", run / "allocation.json"], run / "allocation.log") != 0:
             raise RuntimeError(f"fpjax allocate failed: see {run / 'allocation.log'}")
         run.finish("allocation", stage1)
     stage2 = {**stage1, "plan_steps": config.plan_steps}
     if not run.done("plan", stage2, "plan.json"):
-        args = ["plan", run / "allocation.json", "--quiet", "-o", run / "plan.json"]
+        args = ["plan", run / "allocation.json", "-o", run / "plan.json"]
         if run_fpjax(args + (["--steps", config.plan_steps] if config.plan_steps else []), run / "plan.log") > 1:
             raise RuntimeError(f"fpjax plan failed: see {run / 'plan.log'}")  # 1: planned, some waypoint unreached
         run.finish("plan", stage2)

@@ -4,9 +4,10 @@ a finished run, and the report following the files when they change."""
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
-from experiments import case_study_2, case_study_3
+from experiments import ablations, case_study_2, case_study_3, igd_convergence
 from experiments.common import fmt
 from experiments.paper_case import write_report
 from fpjax.cli import main
@@ -85,3 +86,47 @@ def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the
     report = (out / "report.md").read_text()
     assert f"| 2 | {best[1]:.1f} | {rows[1]['ideal']:.1f} |" in report
     assert (out / "makespan_vs_airs.png").stat().st_size > 0
+    # Comparisons 1 to 4: each picked solution measured on every objective from its sequences alone agrees
+    # with what its own search reported for the objectives it searched (float64 both ways).
+    measured = json.loads((out / "measured.json").read_text())
+    for ab in ablations.ABLATIONS:
+        alloc = json.loads((out / f"{ab.stem}.json").read_text())
+        got = measured[ab.stem]
+        assert alloc["objectives"] == list(ab.objectives)
+        assert len(alloc["airs"]) == (4 if ab.fixed else 2)
+        own = alloc["solutions"][got["solution"]]["objectives"]
+        for name in ab.objectives:
+            assert abs(got[name] - own[name]) <= 1e-9 * max(1.0, abs(own[name])), (ab.stem, name)
+        assert ("reachability" in got) == ab.fixed
+        assert got["makespan"] >= alloc["lower_bound"]["makespan"] - 1e-9
+        if ab.pick != "chosen":  # the best of the searched objective on the front
+            values = [s["objectives"][ab.pick] for s in alloc["solutions"]]
+            assert own[ab.pick] == (max(values) if ab.pick == "min_distance" else min(values))
+        row = f"| {ab.title} | " + ", ".join(str(ablations.OBJECTIVES.index(o) + 1) for o in ab.objectives)
+        assert (
+            row + f" | {'chosen' if ab.pick == 'chosen' else 'best ' + ab.pick} (#{got['solution']}) | fpjax | "
+            in report
+        )
+        fpjax_row = next(line for line in report.splitlines() if line.startswith(row))
+        assert fpjax_row.split(" | ")[4:7] == [fmt(n, got[n]) for n in ablations.OBJECTIVES[:3]]
+    assert "| 3: makespan only | 1 | " in report and "| paper | 982.0 | 0.050 | - | - |" in report
+
+
+def test_quick_igd_convergence_falls_from_the_first_generation_to_the_last(tmp_path):
+    from fpjax.allocation.indicators import igd, nondominated
+
+    out = tmp_path / "igd"
+    config = dataclasses.replace(igd_convergence.QUICK, out=str(out))
+    assert igd_convergence.main(config) == 0
+    reference = np.array(json.loads((out / "dome-reference.json").read_text())["minimised"])
+    assert reference.shape[1] == 3 and nondominated(reference).all()
+    assert igd(reference, reference) == 0.0
+    curves = json.loads((out / "dome-igd.json").read_text())
+    per_run = np.array(curves["per_run"])
+    assert per_run.shape == (config.runs, config.generations)
+    np.testing.assert_allclose(curves["mean"], per_run.mean(axis=0))
+    assert curves["mean"][-1] < curves["mean"][0]
+    report = (out / "report.md").read_text()
+    fall = igd_convergence.improvement(curves["mean"])
+    assert f"| {curves['mean'][0]:.4f} | {curves['mean'][-1]:.4f} | {fall:.1f} % | 42 % (Fig. 13) |" in report
+    assert (out / "igd.png").stat().st_size > 0

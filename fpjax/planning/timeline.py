@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from fpjax.allocation.chromosome import Chromosome
 from fpjax.allocation.problem import build_problem
 from fpjax.allocation.schedule import schedule
+from fpjax.allocation.sequences import chromosome_of
 from fpjax.config import AIRSpec
 from fpjax.instance import Instance
 
@@ -39,19 +39,6 @@ class Timeline:
     times: np.ndarray  # [T] s: the steps
     visits: tuple[tuple[Visit, ...], ...]  # per step: the active AIRs' waypoints, by AIR
     sequences: tuple[tuple[int, ...], ...]  # per AIR: tool-path indices in order
-
-
-def chromosome_of(instance: Instance, sequences: list[list[str]]) -> Chromosome:
-    """The two-part chromosome that decodes to these per-AIR sequences (layer by layer per AIR)."""
-    index = {pid: k for k, pid in enumerate(instance.ids)}
-    layer = np.repeat(np.arange(instance.n_layers), instance.layer_sizes)
-    perm, counts = [], np.zeros((len(sequences), instance.n_layers), np.int32)
-    for z in range(instance.n_layers):
-        for i, seq in enumerate(sequences):
-            ks = [index[p] for p in seq if layer[index[p]] == z]
-            perm += ks
-            counts[i, z] = len(ks)
-    return Chromosome(jnp.asarray(perm, jnp.int32), jnp.asarray(counts))
 
 
 def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: list[list[str]]) -> Timeline:

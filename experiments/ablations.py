@@ -1,0 +1,139 @@
+"""Case study 3, Comparisons 1 to 4 (the paper's Section 7.3): the dome searched with an objective added or
+left out, and the solution each search picks measured on every objective (recomputed from its sequences,
+fpjax.allocation.sequences), beside case study 2's setting (objectives 1-3) and the paper's numbers.
+
+Comparison 1 puts the AIRs on fixed bases: the paper's two, as placed in its Fig. 14, cannot lay the whole
+dome with our arm (docs/model.md, Known limits), so ours uses four bases around it, 1.1 m from its axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from experiments.common import UNITS, best_index, fmt, markdown_table, run_fpjax
+from fpjax.allocation_file import parse_airs
+from fpjax.files import read_json, write_json_atomic
+
+FIXED_BASES = "1.1,0,0.3;0,1.1,0.3;-1.1,0,0.3;0,-1.1,0.3"
+REFERENCE = "dome-2-airs"  # Comparison 5's dome run with objectives 1-3: case study 2's setting
+OBJECTIVES = ("makespan", "min_distance", "consecutive_distance", "reachability")
+
+
+@dataclass(frozen=True)
+class Ablation:
+    stem: str  # the run's file, STEM.json
+    title: str
+    objectives: tuple[str, ...]
+    fixed: bool
+    pick: str  # "chosen" (the search's choice, nearest the ideal point) or the objective whose best is taken
+    paper: dict[str, float]  # the paper's values of its picked solution
+
+
+ABLATIONS = (
+    Ablation(
+        "c1-fixed-f124",
+        "1: fixed bases, objectives 1, 2, 4",
+        ("makespan", "min_distance", "reachability"),
+        True,
+        "chosen",
+        {"makespan": 1057.0, "min_distance": 0.32, "reachability": 2328.0},
+    ),
+    Ablation(
+        "c1-fixed-f12",
+        "1: fixed bases, objectives 1, 2 (no 4)",
+        ("makespan", "min_distance"),
+        True,
+        "chosen",
+        {"makespan": 983.0, "min_distance": 0.25},
+    ),
+    Ablation(
+        "c2-f12",
+        "2: objectives 1, 2 (no 3)",
+        ("makespan", "min_distance"),
+        False,
+        "chosen",
+        {"makespan": 983.0, "min_distance": 0.25, "consecutive_distance": 24.26},
+    ),
+    Ablation("c3-f1", "3: makespan only", ("makespan",), False, "makespan", {"makespan": 982.0, "min_distance": 0.05}),
+    Ablation(
+        "c4-f2",
+        "4: min distance only",
+        ("min_distance",),
+        False,
+        "min_distance",
+        {"makespan": 1367.0, "min_distance": 0.42},
+    ),
+)
+REFERENCE_PAPER = {"makespan": 1009.0, "min_distance": 0.41, "consecutive_distance": 9.75}
+
+
+def allocate_args(ablation: Ablation, population: int, generations: int, seed: int) -> list:
+    where = ["--fixed-bases", FIXED_BASES] if ablation.fixed else ["--airs", 2]
+    budget = ["--population", population, "--generations", generations, "--seed", seed]
+    return ["allocate", "dome", *where, "--objectives", ",".join(ablation.objectives), *budget]
+
+
+def run_ablations(run, budget: dict) -> None:
+    """Each comparison's search (skipped when its file is there from the same settings)."""
+    for ab in ABLATIONS:
+        name = f"{ab.stem}.json"
+        args = allocate_args(ab, budget["population"], budget["generations"], budget["seed"])
+        settings = {"command": [str(a) for a in args]}
+        if run.done(name, settings, name):
+            continue
+        if run_fpjax(args + ["-o", run / name], run / f"{ab.stem}.log") != 0:
+            raise RuntimeError(f"fpjax allocate failed: see {run / ab.stem}.log")
+        run.finish(name, settings)
+
+
+def picked(alloc: dict, pick: str) -> int:
+    return alloc["chosen"] if pick == "chosen" else best_index(alloc["solutions"], pick)
+
+
+def measure(folder: Path) -> dict:
+    """`measured.json`: every objective of each comparison's picked solution (and of the reference's
+    chosen one), recomputed from its sequences; reachability only where the bases are fixed."""
+    from fpjax.allocation.sequences import objectives_of
+    from fpjax.parts import open_part
+
+    instance = open_part("dome").instance
+    out = {}
+    for stem, pick in [(ab.stem, ab.pick) for ab in ABLATIONS] + [(REFERENCE, "chosen")]:
+        file = folder / f"{stem}.json"
+        alloc = read_json(file)
+        airs = parse_airs(alloc["airs"], str(file))
+        names = OBJECTIVES if not airs[0].mobile else OBJECTIVES[:3]
+        k = picked(alloc, pick)
+        out[stem] = {"solution": k, **objectives_of(instance, airs, [alloc["solutions"][k]["sequences"]], names)[0]}
+    write_json_atomic(folder / "measured.json", out)
+    return out
+
+
+def report_lines(folder: Path) -> list[str]:
+    """The comparisons' table, from measured.json and the allocation files."""
+    measured = read_json(folder / "measured.json")
+    head = ["comparison", "searched", "picked", ""] + [f"{n} [{UNITS[n]}]" for n in OBJECTIVES]
+    rows = []
+    entries = [("case study 2's setting", REFERENCE, ("makespan", "min_distance", "consecutive_distance"), "chosen")]
+    entries += [(ab.title, ab.stem, ab.objectives, ab.pick, ab.paper) for ab in ABLATIONS]
+    for entry in entries:
+        title, stem, objectives, pick = entry[:4]
+        paper = entry[4] if len(entry) > 4 else REFERENCE_PAPER
+        got = measured[stem]
+        searched = ", ".join(str(OBJECTIVES.index(o) + 1) for o in objectives)
+        what = f"{'chosen' if pick == 'chosen' else 'best ' + pick} (#{got['solution']})"
+        rows.append([title, searched, what, "fpjax"] + [fmt(n, got.get(n)) for n in OBJECTIVES])
+        rows.append(["", "", "", "paper"] + [fmt(n, paper.get(n)) for n in OBJECTIVES])
+    n_fixed = len(read_json(folder / f"{ABLATIONS[0].stem}.json")["airs"])
+    return [
+        "## Comparisons 1 to 4: objectives added and left out (the dome)",
+        "",
+        "Each search's picked solution measured on every objective (recomputed from its sequences; "
+        "`measured.json`). Objectives: 1 makespan, 2 min distance, 3 consecutive distance, 4 reachability. "
+        f"Comparison 1 uses {n_fixed} fixed bases ({FIXED_BASES}): the paper's two cannot lay the whole dome "
+        "with our arm; the others 2 mobile AIRs. Files `c*.json`.",
+        "",
+        markdown_table(head, rows),
+        "",
+    ]

@@ -1,5 +1,6 @@
 """Stage 1 end to end: small runs on generated instances, files, determinism, compilation, the command."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -62,11 +63,14 @@ def test_fixed_bases_and_reachability(panel):
 
 def test_reach_constraint_is_honoured_by_every_solution(panel):
     # AIR 0 may lay only the tool-paths left of x = 0.1, AIR 1 only those right of -0.1 (a band both may).
-    airs = identical_airs(2, transition_time=7.0, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+    # The shapes of test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach's command (a file's
+    # transition time, the objectives for fixed bases, population 32): one compilation serves both.
+    airs = identical_airs(2, transition_time=19.72, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
     x = np.array([panel.toolpath(k).waypoints[:, 0].mean() for k in range(panel.n_paths)])
     reachable = np.stack([x < 0.1, x > -0.1])
     assert reachable.all(axis=0).any() and not reachable.all()
-    config = Stage1Config(objectives=("makespan", "min_distance"), population=32, generations=30, chunk=10)
+    objectives = ("makespan", "min_distance", "consecutive_distance", "reachability")
+    config = Stage1Config(objectives=objectives, population=32, generations=30)
     result = allocate(panel, airs, config, reachable=reachable)
     assert result.solutions
     for sol in result.solutions:
@@ -92,10 +96,15 @@ def test_same_seed_same_file_and_no_recompilation(panel):
 
 
 def test_recorded_fronts(panel):
-    config = Stage1Config(population=16, generations=6, chunk=3, record_fronts=True, record_capacity=8)
+    # SMALL's shapes (recording is not compiled in): no compilation of its own. A front larger than the
+    # capacity keeps its least crowded members (test_nsga2's front_record test).
+    config = dataclasses.replace(SMALL, record_fronts=True)
     result = allocate(panel, identical_airs(2, transition_time=10.0), config)
-    assert result.history.shape == (6, 8, 3) and result.history_mask.shape == (6, 8)
+    assert result.history.shape == (6, 16, 3) and result.history_mask.shape == (6, 16)  # min(population, 64)
     assert result.history_mask.any(axis=1).all()
+    # The last generation's record is the final population's front: its best makespan is the result's.
+    best = min(s.objectives["makespan"] for s in result.solutions)
+    assert result.history[-1][result.history_mask[-1]][:, 0].min() == pytest.approx(best, rel=1e-5)
 
 
 def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):

@@ -138,3 +138,23 @@ def test_constrained_run_keeps_to_the_feasible_part_of_the_front():
     x = np.asarray(state.population)[:, 0]
     assert (np.asarray(state.violation) == 0).all() and (np.asarray(state.rank) == 0).all()
     assert x.min() >= 1.5 and x.max() < 2.05 and x.max() - x.min() > 0.4
+
+
+def test_front_record_keeps_the_most_crowded_out_members_within_capacity():
+    # Six points: five on the front (crowding inf, 3, 1, 2, inf), one dominated; capacity 4 keeps the front's
+    # four largest crowding distances, the extremes first, and marks them on the front.
+    objectives = jnp.array([[0.0, 5], [1, 4], [2, 3], [3, 2], [4, 1], [5, 5]], jnp.float32)
+    state = nsga2.NSGA2State(
+        population=jnp.zeros(6),
+        objectives=objectives,
+        violation=jnp.zeros(6),
+        rank=jnp.array([0, 0, 0, 0, 0, 1], jnp.int32),
+        crowding=jnp.array([jnp.inf, 3.0, 1.0, 2.0, jnp.inf, jnp.inf]),
+        key=jax.random.key(0),
+        generation=jnp.int32(0),
+    )
+    rows, on_front = nsga2.front_record(state, 4)
+    assert np.asarray(on_front).tolist() == [True] * 4
+    assert sorted(map(tuple, np.asarray(rows).tolist())) == [(0, 5), (1, 4), (3, 2), (4, 1)]
+    rows, on_front = nsga2.front_record(state, 8)  # room to spare: the whole population, front first
+    assert rows.shape == (6, 2) and np.asarray(on_front).tolist() == [True] * 5 + [False]

@@ -160,8 +160,9 @@ def step(state: NSGA2State, ops: Operators, crossover_rate: float) -> NSGA2State
 
 
 def front_record(state: NSGA2State, capacity: int) -> tuple[jax.Array, jax.Array]:
-    """The front's objectives padded to `capacity` rows ([capacity, m], [capacity] bool); a larger front
-    keeps the `capacity` members with the largest crowding distance (its extremes first)."""
+    """The front's objectives in min(P, capacity) rows ([rows, m], [rows] bool: on the front; the rest is
+    padding); a front larger than that keeps the members with the largest crowding distance (its
+    extremes first)."""
     on_front = state.rank == 0
     order = jnp.lexsort((-state.crowding, ~on_front))[:capacity]
     return state.objectives[order], on_front[order]

@@ -85,8 +85,8 @@ class AllocationResult:
     compile_seconds: float  # tracing and compiling (0 when the compiled functions were cached)
     run_seconds: float  # the search itself, compilation excluded
     evaluations: int
-    history: np.ndarray | None = None  # [G, capacity, m] front objectives per generation (minimised)
-    history_mask: np.ndarray | None = None  # [G, capacity] bool
+    history: np.ndarray | None = None  # [G, min(P, capacity), m] front objectives per generation (minimised)
+    history_mask: np.ndarray | None = None  # [G, min(P, capacity)] bool
     extra: dict = field(default_factory=dict)
 
     @property

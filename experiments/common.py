@@ -67,10 +67,9 @@ def markdown_table(head: list[str], rows: list[list[str]]) -> str:
 
 def pareto_figure(alloc: dict, path: Path) -> None:
     """The front projected on makespan against each other objective, the chosen solution marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from fpjax.viewer.figures import draw_front
 
     names = alloc["objectives"]
     values = {n: np.array([s["objectives"][n] for s in alloc["solutions"]]) for n in names}
@@ -78,12 +77,7 @@ def pareto_figure(alloc: dict, path: Path) -> None:
     others = [n for n in names if n != x_name] or [x_name]
     fig, axes = plt.subplots(1, len(others), figsize=(4.2 * len(others), 3.6), squeeze=False)
     for ax, name in zip(axes[0], others):
-        ax.scatter(values[x_name], values[name], s=14, color="tab:blue", label="front")
-        c = alloc["chosen"]
-        ax.scatter([values[x_name][c]], [values[name][c]], s=70, facecolor="none", edgecolor="tab:red", label="chosen")
-        ax.set_xlabel(f"{x_name} [{UNITS[x_name]}]")
-        ax.set_ylabel(f"{name} [{UNITS[name]}]")
-        ax.grid(alpha=0.3)
+        draw_front(ax, values[x_name], values[name], x_name, name, alloc["chosen"])
     axes[0][0].legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -92,25 +86,16 @@ def pareto_figure(alloc: dict, path: Path) -> None:
 
 def gantt_figure(alloc: dict, k: int, path: Path) -> None:
     """Solution k's schedule per AIR: the transition before each tool-path, its idle wait, its laying."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    airs = alloc["airs"]
-    rows = alloc["solutions"][k]["schedule"]
+    from fpjax.allocation_file import parse_airs
+    from fpjax.viewer.figures import draw_gantt
+    from fpjax.viewer.schedule_view import Task, gantt_bars
+
+    airs = parse_airs(alloc["airs"], str(path))
+    tasks = [Task(**row) for row in alloc["solutions"][k]["schedule"]]
     fig, ax = plt.subplots(figsize=(10, 0.6 + 0.55 * len(airs)))
-    for r in rows:
-        i, start, finish, idle = r["air"], r["start"], r["finish"], r["idle"]
-        t = airs[i]["transition_time"]
-        ax.barh(i, t, left=start - idle - t, color="0.75", height=0.6)
-        if idle > 0:
-            ax.barh(i, idle, left=start - idle, color="tab:red", height=0.6)
-        ax.barh(i, finish - start, left=start, color="tab:blue", height=0.6)
-    ax.set_yticks(range(len(airs)), [a["name"] for a in airs])
-    ax.invert_yaxis()
-    ax.set_xlabel("time [s]")
-    ax.set_title("laying (blue), transition (grey), idle (red)", fontsize=9)
+    draw_gantt(ax, gantt_bars(tasks, airs), [a.name for a in airs])
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -137,6 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
     from fpjax.robot_cli import add_robot_parser
 
     add_robot_parser(sub)
+    from fpjax.view_cli import add_view_parser
+
+    add_view_parser(sub)
 
     ex = sub.add_parser("experiment", help="run one of the paper's case studies (experiments/): both stages, report")
     ex.add_argument("name", metavar="NAME", help="case_study_1, case_study_2 or case_study_3")

@@ -1,6 +1,7 @@
 """The viewer, headless: its schedule logic in numbers, and the viser scene's handles after each action
 (the flange against forward kinematics computed here in plain numpy)."""
 
+import time
 import urllib.request
 
 import numpy as np
@@ -163,6 +164,20 @@ def test_status_names_each_airs_state(app, dome_part):
     assert lines[1:] == [f"- air1: transition to {ids[0]}", f"- air2: transition to {ids[3]}"]
     app.set_time(app.end)
     assert app.gui_status.content.splitlines()[1:] == ["- air1: done", "- air2: done"]
+
+
+def test_play_from_the_end_restarts_and_pause_holds(app):
+    app.set_time(app.end)
+    app.gui_play.value = True  # what a click does
+    assert app.playing and app.time < 5.0  # back to the start (the player may have moved it since)
+    deadline = time.monotonic() + 10.0
+    while app.time < 1.0:  # 30x: a second of the timeline in 1/30 s of play
+        assert time.monotonic() < deadline, "the player did not move the timeline"
+        time.sleep(0.05)
+    app.gui_play.value = True
+    held = app.time
+    time.sleep(0.3)
+    assert not app.playing and app.time == held and app.gui_time.value == held
 
 
 def test_picking_a_solution_recolours_by_its_allocation(app):

@@ -289,17 +289,22 @@ class ViewerApp:
 
     # Playing.
     def _toggle_play(self) -> None:
-        self.playing = not self.playing
-        if self.playing and self.time >= self.end:
-            self.set_time(0.0)
+        with self._lock:
+            self.playing = not self.playing
+            if self.playing and self.time >= self.end:
+                self.set_time(0.0)
 
     def _play(self) -> None:
+        last = time.monotonic()
         while not self._stop.wait(FRAME_SECONDS):
-            if self.playing:
-                speed = float(self.gui_speed.value.rstrip("x"))
-                t = min(self.time + FRAME_SECONDS * speed, self.end)
-                self.set_time(t)
-                self.playing = t < self.end
+            now = time.monotonic()
+            with self._lock:  # a pause or a slider move waits for the frame, never lost under it
+                if self.playing:
+                    # Real seconds since the last frame (drawing takes some): the speed holds.
+                    t = min(self.time + (now - last) * float(self.gui_speed.value.rstrip("x")), self.end)
+                    self.set_time(t)
+                    self.playing = t < self.end
+            last = now
 
     # What a test (or a script) drives: the same paths as the page.
     def set_time(self, t: float) -> None:

@@ -15,8 +15,6 @@ import numpy as np
 from fpjax.config import AIRSpec
 from fpjax.instance import Instance
 
-STATES = ("transition", "waiting", "laying", "done")
-
 
 @dataclass(frozen=True)
 class Task:
@@ -31,7 +29,7 @@ class Task:
 
 @dataclass(frozen=True)
 class AirState:
-    state: str  # one of STATES
+    state: str  # transition, waiting, laying or done
     toolpath: str | None  # laying: the one laid; transition or waiting: the next one; done: None
 
     def describe(self) -> str:

@@ -142,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_view_parser(sub)
 
     ex = sub.add_parser("experiment", help="run one of the paper's case studies (experiments/): both stages, report")
-    ex.add_argument("name", metavar="NAME", help="case_study_1, case_study_2 or case_study_3")
+    ex.add_argument("name", metavar="NAME", help="case_study_1, case_study_2, case_study_3 or igd_convergence")
     size = ex.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true", help="about a minute (what the tests run)")
     size.add_argument("--full", action="store_true", help="a larger search, meant for a GPU")

@@ -225,3 +225,36 @@ def test_bad_airs_file(tmp_path, capsys):
         capsys.readouterr().err
         == f"fpjax: {airs}: airs[0].base.position: a fixed base needs [x, y, z] (the centre of the base's top): null\n"
     )
+
+
+SPREAD_SCRIPT = """
+import jax, numpy as np
+import fpjax.allocation
+from fpjax.allocation.problem import build_problem
+from fpjax.allocation.run import run_nsga2, runs_sharding
+from fpjax.config import Stage1Config
+from tests.instances import hand_instance, hand_airs
+assert len(jax.devices()) == 2
+assert runs_sharding(3) is None and len(runs_sharding(4).device_set) == 2
+problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=8, generations=4, chunk=2)
+spread, (h1, m1), _ = run_nsga2(problem, config, (0, 1))
+alone, (h2, m2), _ = run_nsga2(problem, config, (0, 1), spread=False)
+print(len(spread.objectives.sharding.device_set), len(alone.objectives.sharding.device_set))
+same = [np.array_equal(np.asarray(a), np.asarray(b)) for a, b in
+        [(spread.objectives, alone.objectives), (spread.population.perm, alone.population.perm), (h1, h2), (m1, m2)]]
+print(all(same))
+"""
+
+
+def test_independent_runs_spread_over_two_devices_give_the_same_results():
+    # Two CPU devices stand in for two accelerators (XLA's host device count, in a fresh process).
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "PYTHONPATH": str(root)}
+    out = subprocess.run([sys.executable, "-c", SPREAD_SCRIPT], env=env, cwd=root, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["2", "1", "True"]

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from experiments import ablations, case_study_2, case_study_3, igd_convergence
+from experiments import ablations, case_study_1, case_study_2, case_study_3, igd_convergence
 from experiments.common import fmt
 from experiments.paper_case import write_report
 from fpjax.cli import main
@@ -20,8 +20,8 @@ def quick_run(tmp_path_factory):
     return out, code
 
 
-def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
-    out, code = quick_run
+def check_case_report(out, code, module, paper_chosen, paper_best_makespan):
+    """A quick case study's files and report: Table 2's rows are the file's numbers beside the paper's."""
     for name in ("allocation.json", "plan.json", "report.md", "pareto.png", "gantt.png", "stages.json"):
         assert (out / name).stat().st_size > 0
     alloc = json.loads((out / "allocation.json").read_text())
@@ -30,19 +30,42 @@ def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
     assert alloc["run"]["population"] == 40 and alloc["run"]["generations"] == 20
     assert len(plan["steps"]) == 12  # the quick preset plans the first 12 steps
     report = (out / "report.md").read_text()
-    # Table 2's rows are the file's numbers, beside the paper's.
     k = alloc["chosen"]
     chosen = alloc["solutions"][k]["objectives"]
     row = f"| chosen (#{k}), fpjax | " + " | ".join(fmt(n, chosen[n]) for n in alloc["objectives"]) + " |"
     assert row in report
-    assert "| chosen, paper | 1009.0 | 0.410 | 9.75 |" in report
+    assert paper_chosen in report
     best = min(s["objectives"]["makespan"] for s in alloc["solutions"])
     assert best >= alloc["lower_bound"]["makespan"] - 1e-9
     best_row = next(line for line in report.splitlines() if line.startswith("| best makespan (#"))
     assert best_row.split(" | ")[1] == fmt("makespan", best)
-    assert "| best makespan, paper | 982.0 | - | - |" in report
+    assert paper_best_makespan in report
     assert f"{len(plan['steps'])} steps" in report
-    assert "python -m experiments.case_study_2 --quick" in report
+    assert f"python -m experiments.{module} --quick" in report
+
+
+def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
+    out, code = quick_run
+    check_case_report(
+        out,
+        code,
+        "case_study_2",
+        "| chosen, paper | 1009.0 | 0.410 | 9.75 |",
+        "| best makespan, paper | 982.0 | - | - |",
+    )
+
+
+def test_quick_case_study_1_writes_both_stages_figures_and_report(tmp_path):
+    out = tmp_path / "case_study_1-quick"
+    code = case_study_1.main(dataclasses.replace(case_study_1.QUICK, out=str(out)))
+    check_case_report(
+        out,
+        code,
+        "case_study_1",
+        "| chosen, paper | 825.0 | 0.850 | 6.41 |",
+        "| best makespan, paper | 781.0 | - | - |",
+    )
+    assert "| best min_distance, paper | - | 1.660 | - |" in (out / "report.md").read_text()
 
 
 def test_report_follows_the_files_and_a_finished_run_is_skipped(quick_run, tmp_path, capsys):

@@ -15,6 +15,7 @@ from fpjax.instance_file import save_instance
 from fpjax.kinematics.robots import load_robot
 from fpjax.parts import Part
 from fpjax.planning.planner import Planner, plan_data
+from fpjax.planning.problem import N_BASE, N_JOINTS
 from fpjax.planning.validate import validate_plan
 
 PATCH = ("L1-P01", "L1-P02", "L1-P08", "L1-P15", "L1-P16", "L2-P01", "L2-P13")
@@ -73,7 +74,8 @@ def test_same_seed_same_plan(planned):
 
 def test_padded_path_solve_equals_the_unpadded_one(planned):
     # solve_path pads a tool-path to the instance's most waypoints (one compilation for all); the waypoints
-    # it returns are the ones an unpadded scan gives.
+    # it returns are the ones the step kernel gives solved one after another, each from the last (the
+    # scan's definition, without compiling an unpadded scan).
     part, planner, airs, result = planned
     s = planner.solver
     k = next(k for k in range(part.instance.n_paths) if part.instance.waypoint_mask[k].sum() < s.reach_count)
@@ -82,11 +84,18 @@ def test_padded_path_solve_equals_the_unpadded_one(planned):
     i = 0 if result.waypoint_of[t][0] == (k, 0) else 1
     x0 = jnp.asarray(np.concatenate([result.bases[t, i], result.joints[t, i], [0.0]]))
     lower, upper = planner.problem.bounds(result.bases[t, i], base_free=False)
-    params = s.params(w[0], nm[0], d[0], result.joints[t, i], result.bases[t, i], result.base_z[i], None)
+    # The other AIR's spheres at that step, as the planner passes them (the shapes its kernels compiled for).
+    other = jnp.asarray(np.concatenate([result.bases[t, 1 - i], result.joints[t, 1 - i], [0.0]]))
+    others = np.asarray(s.centers(other, result.base_z[1 - i]))
+    params = s.params(w[0], nm[0], d[0], result.joints[t, i], result.bases[t, i], result.base_z[i], others)
     padded = s.solve_path(x0, lower, upper, params, w, nm, d)
-    plain = s._solve_path(x0, lower, upper, params, jnp.asarray(w), jnp.asarray(nm), jnp.asarray(d))
     assert padded.x.shape == (len(w), 10)
-    np.testing.assert_allclose(np.asarray(padded.x), np.asarray(plain.x), atol=1e-12)
+    x, one_by_one = x0, []
+    for m in range(len(w)):
+        p = params._replace(waypoint=jnp.asarray(w[m]), normal=jnp.asarray(nm[m]), direction=jnp.asarray(d[m]))
+        x = s.solve_step(x, lower, upper, p._replace(q_prev=x[N_BASE : N_BASE + N_JOINTS])).x
+        one_by_one.append(np.asarray(x))
+    np.testing.assert_allclose(np.asarray(padded.x), np.array(one_by_one), atol=1e-7)
     assert float(np.max(padded.violation)) <= 1e-6
 
 

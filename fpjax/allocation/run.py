@@ -98,10 +98,28 @@ class AllocationResult:
         }
 
 
-def run_nsga2(problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False):
-    """Independent runs, one per seed, vmapped in one jitted call per chunk. Returns the final states
-    (leading axis: runs), the recorded fronts ([runs, G, capacity, m] and mask, or None), and timings."""
+def runs_sharding(n_runs: int, devices=None) -> jax.sharding.NamedSharding | None:
+    """How independent runs spread over several accelerators: their leading axis split evenly over the
+    most devices that divide the number of runs (None when that is one device)."""
+    devices = jax.devices() if devices is None else devices
+    k = max(d for d in range(1, len(devices) + 1) if n_runs % d == 0)
+    if k == 1:
+        return None
+    mesh = jax.sharding.Mesh(np.array(devices[:k]), ("runs",))
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("runs"))
+
+
+def run_nsga2(
+    problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False, spread=True
+):
+    """Independent runs, one per seed, vmapped in one jitted call per chunk; with several accelerators
+    (and `spread`), the runs are split over them (`runs_sharding`: jax places the vmapped axis, the
+    problem is copied to each). Returns the final states (leading axis: runs), the recorded fronts
+    ([runs, G, min(P, capacity), m] and mask, or None), and timings."""
     keys = jnp.stack([jax.random.key(s) for s in seeds])
+    sharding = runs_sharding(len(seeds)) if spread else None
+    if sharding is not None:
+        keys = jax.device_put(keys, sharding)
     total = jnp.int32(config.generations)
     records, masks = [], []
     bar = Progress(config.generations, progress)

@@ -105,7 +105,9 @@ def measure(folder: Path) -> dict:
         airs = parse_airs(alloc["airs"], str(file))
         names = OBJECTIVES if not airs[0].mobile else OBJECTIVES[:3]
         k = picked(alloc, pick)
-        out[stem] = {"solution": k, **objectives_of(instance, airs, [alloc["solutions"][k]["sequences"]], names)[0]}
+        sequences = alloc["solutions"][k]["sequences"]
+        working = sum(1 for seq in sequences if seq)
+        out[stem] = {"solution": k, "working_airs": working, **objectives_of(instance, airs, [sequences], names)[0]}
     write_json_atomic(folder / "measured.json", out)
     return out
 
@@ -126,6 +128,13 @@ def report_lines(folder: Path) -> list[str]:
         rows.append([title, searched, what, "fpjax"] + [fmt(n, got.get(n)) for n in OBJECTIVES])
         rows.append(["", "", "", "paper"] + [fmt(n, paper.get(n)) for n in OBJECTIVES])
     n_fixed = len(read_json(folder / f"{ABLATIONS[0].stem}.json")["airs"])
+    alone = [
+        f"Comparison {ab.title}: its picked solution gives every tool-path to one AIR. Where no two AIRs ever "
+        "work at once, min_distance is the waypoints' bounding-box diagonal (docs/model.md), at least what any "
+        "allocation that keeps two AIRs working can have, so a search for min distance alone ends there."
+        for ab in ABLATIONS
+        if measured[ab.stem]["working_airs"] < 2
+    ]
     return [
         "## Comparisons 1 to 4: objectives added and left out (the dome)",
         "",
@@ -136,4 +145,5 @@ def report_lines(folder: Path) -> list[str]:
         "",
         markdown_table(head, rows),
         "",
+        *[line + "\n" for line in alone],
     ]

@@ -118,6 +118,7 @@ def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the
         assert alloc["objectives"] == list(ab.objectives)
         assert len(alloc["airs"]) == (4 if ab.fixed else 2)
         own = alloc["solutions"][got["solution"]]["objectives"]
+        assert got["working_airs"] == sum(1 for seq in alloc["solutions"][got["solution"]]["sequences"] if seq)
         for name in ab.objectives:
             assert abs(got[name] - own[name]) <= 1e-9 * max(1.0, abs(own[name])), (ab.stem, name)
         assert ("reachability" in got) == ab.fixed

@@ -65,7 +65,15 @@ ABLATIONS = (
         {"makespan": 1367.0, "min_distance": 0.42},
     ),
 )
-REFERENCE_PAPER = {"makespan": 1009.0, "min_distance": 0.41, "consecutive_distance": 9.75}
+# What the comparisons are read beside: Comparison 5's dome run with 2 AIRs (made by case_study_3.main).
+REFERENCE_RUN = Ablation(
+    REFERENCE,
+    "case study 2's setting",
+    ("makespan", "min_distance", "consecutive_distance"),
+    False,
+    "chosen",
+    {"makespan": 1009.0, "min_distance": 0.41, "consecutive_distance": 9.75},
+)
 
 
 def allocate_args(ablation: Ablation, population: int, generations: int, seed: int) -> list:
@@ -99,15 +107,15 @@ def measure(folder: Path) -> dict:
 
     instance = open_part("dome").instance
     out = {}
-    for stem, pick in [(ab.stem, ab.pick) for ab in ABLATIONS] + [(REFERENCE, "chosen")]:
-        file = folder / f"{stem}.json"
+    for ab in (REFERENCE_RUN, *ABLATIONS):
+        file = folder / f"{ab.stem}.json"
         alloc = read_json(file)
         airs = parse_airs(alloc["airs"], str(file))
         names = OBJECTIVES if not airs[0].mobile else OBJECTIVES[:3]
-        k = picked(alloc, pick)
+        k = picked(alloc, ab.pick)
         sequences = alloc["solutions"][k]["sequences"]
         working = sum(1 for seq in sequences if seq)
-        out[stem] = {"solution": k, "working_airs": working, **objectives_of(instance, airs, [sequences], names)[0]}
+        out[ab.stem] = {"solution": k, "working_airs": working, **objectives_of(instance, airs, [sequences], names)[0]}
     write_json_atomic(folder / "measured.json", out)
     return out
 
@@ -117,16 +125,12 @@ def report_lines(folder: Path) -> list[str]:
     measured = read_json(folder / "measured.json")
     head = ["comparison", "searched", "picked", ""] + [f"{n} [{UNITS[n]}]" for n in OBJECTIVES]
     rows = []
-    entries = [("case study 2's setting", REFERENCE, ("makespan", "min_distance", "consecutive_distance"), "chosen")]
-    entries += [(ab.title, ab.stem, ab.objectives, ab.pick, ab.paper) for ab in ABLATIONS]
-    for entry in entries:
-        title, stem, objectives, pick = entry[:4]
-        paper = entry[4] if len(entry) > 4 else REFERENCE_PAPER
-        got = measured[stem]
-        searched = ", ".join(str(OBJECTIVES.index(o) + 1) for o in objectives)
-        what = f"{'chosen' if pick == 'chosen' else 'best ' + pick} (#{got['solution']})"
-        rows.append([title, searched, what, "fpjax"] + [fmt(n, got.get(n)) for n in OBJECTIVES])
-        rows.append(["", "", "", "paper"] + [fmt(n, paper.get(n)) for n in OBJECTIVES])
+    for ab in (REFERENCE_RUN, *ABLATIONS):
+        got = measured[ab.stem]
+        searched = ", ".join(str(OBJECTIVES.index(o) + 1) for o in ab.objectives)
+        what = f"{'chosen' if ab.pick == 'chosen' else 'best ' + ab.pick} (#{got['solution']})"
+        rows.append([ab.title, searched, what, "fpjax"] + [fmt(n, got.get(n)) for n in OBJECTIVES])
+        rows.append(["", "", "", "paper"] + [fmt(n, ab.paper.get(n)) for n in OBJECTIVES])
     n_fixed = len(read_json(folder / f"{ABLATIONS[0].stem}.json")["airs"])
     alone = [
         f"Comparison {ab.title}: its picked solution gives every tool-path to one AIR. Where no two AIRs ever "

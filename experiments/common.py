@@ -116,6 +116,9 @@ def cli(module: str, configs: dict, main) -> int:
     size.add_argument("--full", action="store_true", help="the paper's scale (meant for a GPU)")
     parser.add_argument("--out", help="run folder (default runs/NAME, runs/NAME-quick or runs/NAME-full)")
     args = parser.parse_args()
+    from fpjax.compile_cache import enable
+
+    enable()  # the next run of a study reads its compiled searches and kernels from disk
     mode = "quick" if args.quick else "full" if args.full else "default"
     config = configs[mode]
     if args.out:

@@ -169,6 +169,12 @@ def cmd_experiment(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The `fpjax` command. Run as the program (no argv), it keeps compiled functions on disk for the
+    next run (fpjax/compile_cache.py); called from Python, it leaves JAX's settings as they are."""
+    if argv is None:
+        from fpjax.compile_cache import enable
+
+        enable()
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as stop:  # bad arguments (status 2) or --help / --version (status 0)

@@ -4,6 +4,8 @@ recomputed from MODEL.md in float64: how a solution found for some objectives is
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -36,5 +38,11 @@ def objectives_of(
     problem = build_problem(instance, airs, dtype=jnp.float64)
     chroms = [chromosome_of(instance, s) for s in solutions]
     batch = Chromosome(jnp.stack([c.perm for c in chroms]), jnp.stack([c.counts for c in chroms]))
-    values = jax.jit(jax.vmap(lambda c: objective_values(problem, c, names)))(batch)
+    values = _values(problem, batch, tuple(names))
     return [{n: float(values[n][s]) for n in names} for s in range(len(solutions))]
+
+
+@partial(jax.jit, static_argnames=("names",))
+def _values(problem, batch: Chromosome, names: tuple[str, ...]):
+    """One compilation per problem shape and objective names, shared by every call."""
+    return jax.vmap(lambda c: objective_values(problem, c, names))(batch)

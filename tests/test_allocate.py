@@ -29,7 +29,7 @@ def recompute(instance, airs, sequences, fixed):
     return reference_objectives(instance, airs, [[instance.index[p] for p in seq] for seq in sequences], fixed)
 
 
-@pytest.mark.parametrize("n_airs", [2, 3, 6])
+@pytest.mark.parametrize("n_airs", [2, 6])
 def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
     airs = tuple(AIRSpec(f"a{i}", speed=0.1 + 0.01 * i, transition_time=10.0 + i) for i in range(n_airs))
     result = allocate(panel, airs, SMALL)

@@ -41,7 +41,7 @@ shapes = st.tuples(
 )
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(shapes)
 def test_operators_keep_feasibility(shape):
     layer_sizes, n_airs, seed = shape

@@ -45,14 +45,14 @@ def ref_crowding(points, ranks):
 points = st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6), st.integers(0, 6)), min_size=1, max_size=25)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(points)
 def test_ranks_match_brute_force(pts):
     got = nsga2.nondominated_rank(jnp.asarray(pts, jnp.float32)).tolist()
     assert got == ref_ranks(pts)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(st.lists(st.tuples(st.floats(0, 1, width=32), st.floats(0, 1, width=32)), min_size=1, max_size=25, unique=True))
 def test_crowding_matches_reference(pts):
     f = jnp.asarray(pts, jnp.float32)

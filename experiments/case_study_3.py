@@ -36,8 +36,9 @@ class Config:
 
 
 DEFAULT = Config()
-# quick: population 40 as case study 2's quick run, so its compiled 2-AIR search is reused
-QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=4, mode="quick")
+# quick: the whole study on each search's initial population of 40 (no generation: its seven searches
+# compile no generation step, which is most of their compiling), for the tests and a first look
+QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=0, mode="quick")
 FULL = dataclasses.replace(DEFAULT, population=1000, generations=5000, mode="full")
 CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 

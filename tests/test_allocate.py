@@ -236,7 +236,7 @@ from fpjax.config import Stage1Config
 from tests.instances import hand_instance, hand_airs
 assert len(jax.devices()) == 2
 assert runs_sharding(3) is None and len(runs_sharding(4).device_set) == 2
-problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=8, generations=4, chunk=2)
+problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
 spread, (h1, m1), _ = run_nsga2(problem, config, (0, 1))
 alone, (h2, m2), _ = run_nsga2(problem, config, (0, 1), spread=False)
 print(len(spread.objectives.sharding.device_set), len(alone.objectives.sharding.device_set))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.common import UNITS, best_index, fmt, markdown_table, run_fpjax
+from experiments.common import UNITS, allocate_once, best_index, fmt, markdown_table
 from fpjax.allocation_file import parse_airs
 from fpjax.files import read_json, write_json_atomic
 
@@ -85,14 +85,8 @@ def allocate_args(ablation: Ablation, population: int, generations: int, seed: i
 def run_ablations(run, budget: dict) -> None:
     """Each comparison's search (skipped when its file is there from the same settings)."""
     for ab in ABLATIONS:
-        name = f"{ab.stem}.json"
         args = allocate_args(ab, budget["population"], budget["generations"], budget["seed"])
-        settings = {"command": [str(a) for a in args]}
-        if run.done(name, settings, name):
-            continue
-        if run_fpjax(args + ["-o", run / name], run / f"{ab.stem}.log") != 0:
-            raise RuntimeError(f"fpjax allocate failed: see {run / ab.stem}.log")
-        run.finish(name, settings)
+        allocate_once(run, f"{ab.stem}.json", {"command": [str(a) for a in args]}, args)
 
 
 def picked(alloc: dict, pick: str) -> int:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.ablations import measure, report_lines, run_ablations
-from experiments.common import RunFolder, cli, command_line, markdown_table, one_air_time, run_fpjax
+from experiments.common import RunFolder, allocate_once, cli, command_line, markdown_table, one_air_time
 from fpjax.files import read_json
 from fpjax.surfaces import PAPER_PARTS
 
@@ -51,15 +51,9 @@ def main(config: Config = DEFAULT) -> int:
     # Comparisons 1 to 4 are read beside the dome's 2-AIR run of Comparison 5 (case study 2's setting).
     sweep = [(part, n) for part in config.parts for n in config.airs]
     for part, n in sweep + ([("dome", 2)] if ("dome", 2) not in sweep else []):
-        name = f"{part}-{n}-airs.json"
-        settings = {"objectives": list(config.objectives), **budget}
-        if run.done(name, settings, name):
-            continue
         args = ["allocate", part, "--airs", n, "--objectives", ",".join(config.objectives)]
         args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
-        if run_fpjax(args + ["-o", run / name], run / name.replace(".json", ".log")) != 0:
-            raise RuntimeError(f"fpjax allocate failed: see {run / name.replace('.json', '.log')}")
-        run.finish(name, settings)
+        allocate_once(run, f"{part}-{n}-airs.json", {"objectives": list(config.objectives), **budget}, args)
     run_ablations(run, budget)
     measure(run.path)
     write_report(run.path, config.parts, config.airs, command_line("case_study_3", config.mode))

@@ -57,6 +57,18 @@ def run_fpjax(args: list[str], log: Path) -> int:
     return code
 
 
+def allocate_once(run: RunFolder, file: str, settings: dict, args: list, stage: str | None = None) -> None:
+    """`fpjax allocate ARGS -o run/FILE` (its output in FILE's .log), unless the stage (FILE by default)
+    is done from the same settings; stops with the log's name when the command fails."""
+    stage = stage or file
+    if run.done(stage, settings, file):
+        return
+    log = run / file.replace(".json", ".log")
+    if run_fpjax([*args, "-o", run / file], log) != 0:
+        raise RuntimeError(f"fpjax allocate failed: see {log}")
+    run.finish(stage, settings)
+
+
 def best_index(solutions: list[dict], name: str) -> int:
     pick = max if name == "min_distance" else min
     return pick(range(len(solutions)), key=lambda i: solutions[i]["objectives"][name])

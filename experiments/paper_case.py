@@ -11,6 +11,7 @@ from pathlib import Path
 from experiments.common import (
     UNITS,
     RunFolder,
+    allocate_once,
     best_index,
     command_line,
     fmt,
@@ -63,12 +64,9 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
         "generations": config.generations,
         "seed": config.seed,
     }
-    if not run.done("allocation", stage1, "allocation.json"):
-        args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
-        args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
-        if run_fpjax(args + ["-o", run / "allocation.json"], run / "allocation.log") != 0:
-            raise RuntimeError(f"fpjax allocate failed: see {run / 'allocation.log'}")
-        run.finish("allocation", stage1)
+    args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
+    args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
+    allocate_once(run, "allocation.json", stage1, args, stage="allocation")
     stage2 = {**stage1, "plan_steps": config.plan_steps}
     if not run.done("plan", stage2, "plan.json"):
         args = ["plan", run / "allocation.json", "-o", run / "plan.json"]

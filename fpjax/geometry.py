@@ -17,6 +17,19 @@ def polyline_length(points: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
+def arc_lengths(points: np.ndarray) -> np.ndarray:
+    """[K]: the arc length from the first vertex of a polyline [K, 3] to each vertex."""
+    seg = np.linalg.norm(np.diff(np.asarray(points, dtype=np.float64), axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def points_along(points: np.ndarray, arcs) -> np.ndarray:
+    """[..., 3]: the points at arc lengths `arcs` along a polyline [K, 3] (clamped to its ends)."""
+    points = np.asarray(points, dtype=np.float64)
+    arc = arc_lengths(points)
+    return np.stack([np.interp(arcs, arc, points[:, c]) for c in range(points.shape[1])], axis=-1)
+
+
 def segments_for_spacing(length: float, spacing: float) -> int:
     """Fewest equal segments no longer than `spacing` (at least one)."""
     return max(1, int(np.ceil(length / spacing - _COUNT_TOL)))
@@ -28,12 +41,8 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     The spacing is the curve's arc length divided by the fewest segments that keep it at most
     `spacing`: the whole curve is laid, and the discretisation is never coarser than asked.
     """
-    points = np.asarray(points, dtype=np.float64)
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    n_seg = segments_for_spacing(arc[-1], spacing)
-    targets = np.linspace(0.0, arc[-1], n_seg + 1)
-    return np.stack([np.interp(targets, arc, points[:, c]) for c in range(3)], axis=1)
+    length = arc_lengths(points)[-1]
+    return points_along(points, np.linspace(0.0, length, segments_for_spacing(length, spacing) + 1))
 
 
 def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

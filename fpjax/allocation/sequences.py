@@ -19,7 +19,7 @@ from fpjax.instance import Instance
 
 def chromosome_of(instance: Instance, sequences: list[list[str]]) -> Chromosome:
     """The two-part chromosome that decodes to these per-AIR sequences (layer by layer per AIR)."""
-    index = {pid: k for k, pid in enumerate(instance.ids)}
+    index = instance.index
     layer = np.repeat(np.arange(instance.n_layers), instance.layer_sizes)
     perm, counts = [], np.zeros((len(sequences), instance.n_layers), np.int32)
     for z in range(instance.n_layers):

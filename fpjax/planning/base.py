@@ -211,14 +211,14 @@ class BasePlacer:
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
-    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, ik_first: bool = False):
+    def _path_from(self, x, base, base_z, q_prev, others, wp, nm, dr, frames, ik_first: bool = False):
         """The first waypoint's joints (base pinned at `base`) and the whole tool-path, or None. The first
         waypoint is tried from the previous joints inside the placing margins, then within the full joint
         limits, then from every other start inside the margins, then within the full limits. A base
         from which some waypoint's wrist arc lies wholly outside the arm's reach is skipped at once (no
-        joint angles reach it; pruning at the reach rows' 97 % lost tool-paths the arm lays at its limits)."""
+        joint angles reach it; pruning at the reach rows' 97 % lost tool-paths the arm lays at its limits).
+        `frames`: the tool-path's wrist arcs (`problem.reach_targets`), the same for every candidate."""
         problem = self.problem
-        frames = problem.reach_targets(wp, nm, dr)
         if not within_reach(problem.arm, base, base_z, frames, np.radians(problem.limits.pitch_deg)):
             return None, 0
         s = self.solver
@@ -226,7 +226,7 @@ class BasePlacer:
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
         q_start = x[N_BASE : N_BASE + N_JOINTS]
         guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], q_start)
-        exact = ik_guesses(self.problem, base, base_z, frames, q_start)  # the arcs of the reach test above
+        exact = ik_guesses(self.problem, base, base_z, frames, q_start)
         # A fixed base has no other candidate: its exact solutions first. A mobile one tries them last
         # (measured: first, they made the dome's compiled plan 82 s instead of 69 s, in failed path checks).
         guesses = guesses[:1] + exact + guesses[1:] if ik_first else guesses + exact
@@ -274,10 +274,10 @@ class BasePlacer:
     def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
         base_prev = np.asarray(base_prev, float)
         x_prev = np.concatenate([base_prev, q_prev, [1.0]])
-        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, ik_first=not mobile)
+        frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
+        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, not mobile)
         if path is not None or not mobile:
             return self._result(path, x_prev, tried)
-        frames = self.problem.reach_targets(wp, nm, dr)
         if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):
             return self._result(None, x_prev, tried)  # certain: no base pose reaches it, so no search
         s = self.solver
@@ -298,7 +298,7 @@ class BasePlacer:
                     continue
                 x = np.asarray(sol.x)
                 for cand in (x, self._recentred(x)):
-                    path, n = self._path_from(cand, cand[:N_BASE], base_z, q_prev, others, wp, nm, dr)
+                    path, n = self._path_from(cand, cand[:N_BASE], base_z, q_prev, others, wp, nm, dr, frames)
                     tried += n
                     if path is not None:
                         return self._result(path, cand, tried)
@@ -316,7 +316,7 @@ class BasePlacer:
                     if not feasible(sol):
                         continue
                     x = np.asarray(sol.x)
-                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr)
+                    path, n = self._path_from(x, x[:N_BASE], base_z, q_prev, others, wp, nm, dr, frames)
                     tried += n
                     if path is not None:
                         return self._result(path, x, tried)

@@ -17,6 +17,7 @@ from fpjax.allocation.problem import build_problem
 from fpjax.allocation.schedule import schedule
 from fpjax.allocation.sequences import chromosome_of
 from fpjax.config import AIRSpec
+from fpjax.geometry import arc_lengths
 from fpjax.instance import Instance
 
 TIME_RESOLUTION = 1e-6  # s
@@ -49,14 +50,13 @@ def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: lis
     n = instance.n_paths
     start, finish, air_of = np.zeros(n), np.zeros(n), np.zeros(n, int)
     start[perm], finish[perm], air_of[perm] = np.asarray(sched.start), np.asarray(sched.finish), np.asarray(sched.air)
-    index = {pid: k for k, pid in enumerate(instance.ids)}
-    seqs = tuple(tuple(index[p] for p in seq) for seq in sequences)
+    seqs = tuple(tuple(instance.index[p] for p in seq) for seq in sequences)
     events = []  # (time, air, path, m, count)
     for i, seq in enumerate(seqs):
         for k in seq:
             m_count = int(instance.waypoint_mask[k].sum())
             w = instance.waypoints[k, :m_count]
-            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(w, axis=0), axis=1))])
+            arc = arc_lengths(w)
             for m in range(m_count):
                 events.append((start[k] + arc[m] / airs[i].speed, i, k, m, m_count))
     events.sort(key=lambda e: (e[0], e[1]))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fpjax.config import AIRSpec
+from fpjax.geometry import points_along
 from fpjax.instance import Instance
 
 
@@ -94,12 +95,6 @@ def air_state(tasks: list[Task], transition_time: float, t: float) -> AirState:
     return AirState("done", None)
 
 
-def _on_polyline(points: np.ndarray, arc: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    return np.array([np.interp(arc, cum, points[:, c]) for c in range(3)])
-
-
 def roller_position(tasks: list[Task], instance: Instance, air: AIRSpec, t: float) -> np.ndarray | None:
     """[3] MODEL.md's o_i(t): at the first waypoint before the first start, on the polyline while
     laying, moving straight to the next first waypoint during t^t, then waiting there; None when done."""
@@ -114,7 +109,7 @@ def roller_position(tasks: list[Task], instance: Instance, air: AIRSpec, t: floa
             frac = np.clip(1.0 - (ready - t) / air.transition_time, 0.0, 1.0)
             return previous_end + frac * (points[0] - previous_end)
         if t < task.finish:
-            return _on_polyline(points, air.speed * (t - task.start))
+            return points_along(points, air.speed * (t - task.start))
         previous_end = points[-1]
     return None
 

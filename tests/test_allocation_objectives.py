@@ -1,5 +1,6 @@
 """Schedule and objectives against the independent plain-Python reference (tests/reference_allocation)."""
 
+import dataclasses
 import math
 
 import jax
@@ -13,6 +14,7 @@ from fpjax.allocation.objectives import end_effector_positions, objective_values
 from fpjax.allocation.problem import build_problem
 from fpjax.allocation.schedule import schedule
 from fpjax.config import AIRSpec, identical_airs
+from fpjax.instance import ToolPath, build_instance
 from tests import reference_allocation as ref
 from tests.instances import flat_panel, hand_airs, hand_instance, reference_objectives
 
@@ -89,3 +91,22 @@ def test_random_chromosomes_match_reference(instances, name, n_airs):
         want = reference_objectives(inst, airs, seqs, fixed)
         for k in names:
             assert got[k][p] == pytest.approx(want[k], rel=1e-9, abs=1e-9), (k, p)
+
+
+def test_min_distance_at_the_second_last_finish():
+    # a0 (1 m/s) lays P from (0,0,0) to (4,0,0) during t in [1, 5]; a1 (0.1 m/s) lays Q from (6,0,0)
+    # towards (6,2,0) during [1, 21]. Their distance^2 (7 - t)^2 + 0.01 (t - 1)^2 falls until a0 finishes
+    # at t = 5 (the second-last finish; a0 then retreats): f_d = sqrt(4 + 0.16). The walk stops at the
+    # second-last finish; with chunks of one block (2 samples) an end one chunk short would miss t = 5.
+    p = ToolPath("P", np.array([[0.0, 0, 0], [2.0, 0, 0], [4.0, 0, 0]]), prerequisites=())
+    q = ToolPath("Q", np.array([[6.0, 0, 0], [6.0, 1, 0], [6.0, 2, 0]]), prerequisites=())
+    inst = build_instance("approach", [[p, q]], time_step=1.0)
+    airs = (AIRSpec("a0", speed=1.0, transition_time=1.0), AIRSpec("a1", speed=0.1, transition_time=1.0))
+    problem = build_problem(inst, airs, dtype=jnp.float64)
+    assert problem.block == 2  # t^t + the shortest laying over the fastest speed: 1 + 2 / 1 = 3 s
+    for prob in (problem, dataclasses.replace(problem, chunk_blocks=1)):
+        got = values(prob, [0, 1], [[1], [1]], ALL)
+        assert got["min_distance"] == pytest.approx(math.sqrt(4.16), abs=1e-12)
+        assert got["makespan"] == pytest.approx(21.0)
+    want = reference_objectives(inst, airs, [[0], [1]], False)
+    assert want["min_distance"] == pytest.approx(math.sqrt(4.16), abs=1e-12)

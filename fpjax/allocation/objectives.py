@@ -35,13 +35,13 @@ def consecutive_distance(problem: AllocationProblem, chrom: Chromosome, sched: S
 
 
 class _Windows(NamedTuple):
-    """Per AIR, what the grid needs: window rows and where each block stands (see `_windows`)."""
+    """Per AIR, what the grid needs: window rows, where each block stands, and the laying positions
+    (see `_windows`)."""
 
     first_row: jax.Array  # [n, B', 7]: each block's first window: finish, last waypoint, next first waypoint
     second_row: jax.Array  # [n, B', 7]: the window that starts inside the block (if one does)
     j_next: jax.Array  # [n, B']: the sample where that window starts (or never)
-    laid: jax.Array  # [N, L, 3]: laying positions, per position of part 1 and sample
-    laid_at: jax.Array  # [N, L] int32: their samples (n_samples when not laying)
+    laid: jax.Array  # [3, n, B' b + 1]: each AIR's position at the samples where it lays (0 elsewhere)
     last_finish: jax.Array  # [n]: each AIR's last finish (-inf for an AIR with nothing to do)
 
 
@@ -97,36 +97,44 @@ def _windows(problem: AllocationProblem, chrom: Chromosome, sched: Schedule) -> 
     a = jnp.take_along_axis(problem.waypoints[k], seg[..., None], axis=1)
     d = jnp.take_along_axis(problem.seg_vectors[k], seg[..., None], axis=1)
     laid = a + w[..., None] * d
+    # Onto the grid, once (samples past it and samples not laid go to a last, unread one).
     laid_at = jnp.where((tau <= sched.finish[:, None]) & (js < n_samples), js, n_samples)
+    air = jnp.broadcast_to(sched.air[:, None], laid_at.shape)
+    on_grid = jnp.zeros((3, n, n_samples + 1), dtype).at[:, air, laid_at].set(jnp.moveaxis(laid, -1, 0))
     last_finish = jnp.max(jnp.where(has_rank, finish_rank, -jnp.inf), axis=1)
-    return _Windows(first_row, second_row, j_next, laid, laid_at, last_finish)
+    return _Windows(first_row, second_row, j_next, on_grid, last_finish)
 
 
 def _chunk_positions(
     problem: AllocationProblem, sched: Schedule, w: _Windows, chunk: jax.Array
-) -> tuple[jax.Array, jax.Array]:
-    """([n, S, 3] positions, [n, S] active) for samples chunk * S .. chunk * S + S - 1."""
-    n, block, per_chunk = problem.n_airs, problem.block, problem.chunk_blocks
+) -> tuple[list[list[jax.Array]], list[jax.Array]]:
+    """Positions and activity at samples chunk * S .. chunk * S + S - 1, as [blocks, samples] arrays:
+    pos[i][c] for AIR i and coordinate c, active[i]. One array per AIR and coordinate, so that a
+    caller's reduction fuses with their making and nothing per sample is stored."""
+    block, per_chunk = problem.block, problem.chunk_blocks
     size = block * per_chunk
     dtype = problem.lengths.dtype
     first_block = chunk * per_chunk
-    j_next = jax.lax.dynamic_slice_in_dim(w.j_next, first_block, per_chunk, axis=1)  # [n, c]
-    one = jax.lax.dynamic_slice_in_dim(w.first_row, first_block, per_chunk, axis=1)[:, :, None, :]
-    two = jax.lax.dynamic_slice_in_dim(w.second_row, first_block, per_chunk, axis=1)[:, :, None, :]
+    cut = lambda x: jax.lax.dynamic_slice_in_dim(x, first_block, per_chunk)[:, None]  # noqa: E731  [c, 1]
     j = first_block * block + jnp.arange(size, dtype=jnp.int32).reshape(per_chunk, block)
-    second = (j[None] >= j_next[..., None])[..., None]  # [n, c, b, 1]: past the block's one start
-    rows = jnp.where(second, two, one).reshape(n, size, 7)
-    f, a, b = rows[..., 0], rows[..., 1:4], rows[..., 4:7]
-    tau = j.reshape(size).astype(dtype) * problem.dt
-    t = problem.transition[:, None]
-    frac = jnp.where(t > 0, jnp.clip((tau[None] - f) / jnp.where(t > 0, t, 1.0), 0.0, 1.0), 1.0)
-    pos = a + frac[..., None] * (b - a)
-    # Laying samples of this chunk overwrite the moving ones (the others go to a dropped extra sample).
-    local = w.laid_at - chunk * size
-    target = jnp.where((local >= 0) & (local < size), local, size)  # size: out of range, dropped
-    air = jnp.broadcast_to(sched.air[:, None], target.shape)
-    pos = pos.at[air, target].set(w.laid, mode="drop")
-    active = (sched.n_tasks[:, None] > 0) & (tau[None] <= w.last_finish[:, None])
+    tau = j.astype(dtype) * problem.dt
+    pos, active = [], []
+    for i in range(problem.n_airs):
+        second = j >= cut(w.j_next[i])  # past the block's one start
+
+        def field(r, i=i, second=second):
+            return jnp.where(second, cut(w.second_row[i, :, r]), cut(w.first_row[i, :, r]))
+
+        f = field(0)
+        t = problem.transition[i]
+        frac = jnp.where(t > 0, jnp.clip((tau - f) / jnp.where(t > 0, t, 1.0), 0.0, 1.0), 1.0)
+        laying = tau <= f  # the window's tool-path is not finished
+        moved = [field(1 + c) + frac * (field(4 + c) - field(1 + c)) for c in range(3)]
+        laid = [
+            jax.lax.dynamic_slice_in_dim(w.laid[c, i], chunk * size, size).reshape(per_chunk, block) for c in range(3)
+        ]
+        pos.append([jnp.where(laying, laid[c], moved[c]) for c in range(3)])
+        active.append((sched.n_tasks[i] > 0) & (tau <= w.last_finish[i]))
     return pos, active
 
 
@@ -135,12 +143,16 @@ def distance_terms(problem: AllocationProblem, chrom: Chromosome, sched: Schedul
     bounding-box diagonal when no two AIRs ever work at once), and the summed distance of each
     unfinished AIR to its base.
 
-    The grid is walked in chunks of `problem.chunk_blocks` blocks until every AIR has finished: a
-    while loop whose trip count adapts to the schedule (under vmap, to the population's longest), with
-    every chunk's arrays small enough to stay in cache."""
+    The grid is walked in chunks of `problem.chunk_blocks` blocks until the last sample that counts: a
+    while loop whose trip count adapts to the schedule (under vmap, to the population's longest). For
+    f_d alone that is the second-last AIR's finish: after it at most one AIR works, and f_d pairs them."""
     w = _windows(problem, chrom, sched)
     size = problem.block * problem.chunk_blocks
-    end_sample = jnp.floor(jnp.max(w.last_finish) / problem.dt).astype(jnp.int32)  # the last active one
+    if problem.fixed_bases or problem.n_airs < 2:
+        end = jnp.max(w.last_finish)
+    else:
+        end = jnp.sort(w.last_finish)[-2]
+    end_sample = jnp.floor(end / problem.dt).astype(jnp.int32)
     n_chunks = jnp.minimum(end_sample // size + 1, problem.n_blocks // problem.chunk_blocks)
     dtype = problem.lengths.dtype
 
@@ -149,10 +161,12 @@ def distance_terms(problem: AllocationProblem, chrom: Chromosome, sched: Schedul
         pos, active = _chunk_positions(problem, sched, w, chunk)
         for i in range(problem.n_airs):
             for j in range(i + 1, problem.n_airs):
-                d2 = jnp.sum((pos[i] - pos[j]) ** 2, axis=-1)  # squared: one square root at the end
+                d2 = sum((pos[i][c] - pos[j][c]) ** 2 for c in range(3))  # squared: one square root at the end
                 best = jnp.minimum(best, jnp.min(jnp.where(active[i] & active[j], d2, jnp.inf)))
         if problem.fixed_bases:
-            reach = reach + jnp.sum(jnp.where(active, jnp.linalg.norm(pos - problem.base[:, None, :], axis=-1), 0.0))
+            for i in range(problem.n_airs):
+                to_base = jnp.sqrt(sum((pos[i][c] - problem.base[i, c]) ** 2 for c in range(3)))
+                reach = reach + jnp.sum(jnp.where(active[i], to_base, 0.0))
         return chunk + 1, best, reach
 
     init = (jnp.int32(0), jnp.asarray(jnp.inf, dtype), jnp.asarray(0.0, dtype))
@@ -166,10 +180,12 @@ def end_effector_positions(
     """([n, G', 3] positions, [n, G'] bool: the AIR has not finished) on the whole grid, G' >= n_grid
     (for plots and tests; the objectives walk the grid in chunks instead)."""
     w = _windows(problem, chrom, sched)
-    chunks = [
-        _chunk_positions(problem, sched, w, jnp.int32(c)) for c in range(problem.n_blocks // problem.chunk_blocks)
-    ]
-    return jnp.concatenate([c[0] for c in chunks], axis=1), jnp.concatenate([c[1] for c in chunks], axis=1)
+    pos, active = [], []
+    for c in range(problem.n_blocks // problem.chunk_blocks):
+        p, a = _chunk_positions(problem, sched, w, jnp.int32(c))
+        pos.append(jnp.stack([jnp.stack(q, -1).reshape(-1, 3) for q in p]))
+        active.append(jnp.stack([x.reshape(-1) for x in a]))
+    return jnp.concatenate(pos, axis=1), jnp.concatenate(active, axis=1)
 
 
 def objective_values(problem: AllocationProblem, chrom: Chromosome, names: tuple[str, ...]) -> dict[str, jax.Array]:

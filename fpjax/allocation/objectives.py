@@ -178,7 +178,8 @@ def end_effector_positions(
     problem: AllocationProblem, chrom: Chromosome, sched: Schedule
 ) -> tuple[jax.Array, jax.Array]:
     """([n, G', 3] positions, [n, G'] bool: the AIR has not finished) on the whole grid, G' >= n_grid
-    (for plots and tests; the objectives walk the grid in chunks instead)."""
+    (for plots and tests; the objectives walk the grid in chunks instead). A finished AIR's positions
+    mean nothing (it is retreated)."""
     w = _windows(problem, chrom, sched)
     pos, active = [], []
     for c in range(problem.n_blocks // problem.chunk_blocks):

@@ -14,7 +14,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.ablations import measure, report_lines, run_ablations
-from experiments.common import RunFolder, allocate_once, cli, command_line, markdown_table, one_air_time
+from experiments.common import (
+    RunFolder,
+    allocate_once,
+    cli,
+    command_line,
+    markdown_table,
+    one_air_time,
+    study_folder,
+)
 from fpjax.files import read_json
 from fpjax.surfaces import PAPER_PARTS
 
@@ -32,7 +40,7 @@ class Config:
 
     @property
     def folder(self) -> str:
-        return self.out or "runs/case_study_3" + ("" if self.mode == "default" else f"-{self.mode}")
+        return study_folder("case_study_3", self.mode, self.out)
 
 
 DEFAULT = Config()

@@ -43,6 +43,18 @@ class RunFolder:
         self.stages[stage] = settings
         write_json_atomic(self._stages_file, self.stages)
 
+    def write_once(self, file: str, settings: dict, make) -> None:
+        """FILE, the JSON document `make()` returns, unless it is there from the same settings (the
+        stage is the file's name)."""
+        if not self.done(file, settings, file):
+            write_json_atomic(self.path / file, make())
+            self.finish(file, settings)
+
+
+def study_folder(module: str, mode: str, out: str | None) -> str:
+    """Where a study writes: `out`, else runs/MODULE, with -MODE for a preset other than the default."""
+    return out or f"runs/{module}" + ("" if mode == "default" else f"-{mode}")
+
 
 def run_fpjax(args: list[str], log: Path) -> int:
     """One fpjax command in this process (compiled functions are shared between stages and studies);

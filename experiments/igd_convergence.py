@@ -14,12 +14,13 @@ from __future__ import annotations
 import dataclasses
 import sys
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from experiments.common import RunFolder, cli, command_line, markdown_table
-from fpjax.files import read_json, write_json_atomic
+from experiments.common import RunFolder, cli, command_line, markdown_table, study_folder
+from fpjax.files import read_json
 
 PAPER_IMPROVEMENT = {"curved": 95.0, "dome": 42.0}  # % from the first generation to the last
 PAPER_FIGURE = {"curved": "Fig. 10", "dome": "Fig. 13"}
@@ -42,7 +43,7 @@ class Config:
 
     @property
     def folder(self) -> str:
-        return self.out or "runs/igd_convergence" + ("" if self.mode == "default" else f"-{self.mode}")
+        return study_folder("igd_convergence", self.mode, self.out)
 
 
 DEFAULT = Config()
@@ -114,6 +115,17 @@ def igd_curves(part: str, config: Config, reference: np.ndarray) -> np.ndarray:
     return np.array([[igd(h[m], reference) for h, m in zip(history[r], mask[r])] for r in range(config.runs)])
 
 
+def reference_document(part: str, config: Config) -> dict:
+    """PART-reference.json: PF*."""
+    return {"objectives": list(config.objectives), "minimised": reference_front(part, config).tolist()}
+
+
+def curves_document(part: str, config: Config, reference_file: Path) -> dict:
+    """PART-igd.json: each run's IGD curve to the PF* in `reference_file`, and their mean."""
+    curves = igd_curves(part, config, np.array(read_json(reference_file)["minimised"]))
+    return {"per_run": curves.tolist(), "mean": curves.mean(axis=0).tolist()}
+
+
 def main(config: Config = DEFAULT) -> int:
     """PF* and the IGD curves of each part (each skipped when done), then the figure and the report."""
     run = RunFolder(config.folder)
@@ -127,10 +139,7 @@ def main(config: Config = DEFAULT) -> int:
             "seed": config.seed,
         }
         ref_file = f"{part}-reference.json"
-        if not run.done(ref_file, ref_settings, ref_file):
-            front = reference_front(part, config)
-            write_json_atomic(run / ref_file, {"objectives": list(config.objectives), "minimised": front.tolist()})
-            run.finish(ref_file, ref_settings)
+        run.write_once(ref_file, ref_settings, partial(reference_document, part, config))
         igd_settings = {
             "reference": ref_settings,
             "runs": config.runs,
@@ -138,11 +147,7 @@ def main(config: Config = DEFAULT) -> int:
             "generations": config.generations,
             "seed": config.seed,
         }
-        igd_file = f"{part}-igd.json"
-        if not run.done(igd_file, igd_settings, igd_file):
-            curves = igd_curves(part, config, np.array(read_json(run / ref_file)["minimised"]))
-            write_json_atomic(run / igd_file, {"per_run": curves.tolist(), "mean": curves.mean(axis=0).tolist()})
-            run.finish(igd_file, igd_settings)
+        run.write_once(f"{part}-igd.json", igd_settings, partial(curves_document, part, config, run / ref_file))
     write_report(run.path, config, command_line("igd_convergence", config.mode))
     print(f"wrote {run / 'report.md'}")
     return 0

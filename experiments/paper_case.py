@@ -20,6 +20,7 @@ from experiments.common import (
     one_air_time,
     pareto_figure,
     run_fpjax,
+    study_folder,
 )
 from fpjax.files import read_json
 from fpjax.surfaces import PAPER_PARTS
@@ -49,7 +50,7 @@ class CaseConfig:
 
     @property
     def folder(self) -> str:
-        return self.out or f"runs/{self.module}" + ("" if self.mode == "default" else f"-{self.mode}")
+        return study_folder(self.module, self.mode, self.out)
 
 
 def run_case(config: CaseConfig, paper: PaperTable) -> int:

@@ -129,11 +129,12 @@ def _chunk_positions(
         t = problem.transition[i]
         frac = jnp.where(t > 0, jnp.clip((tau - f) / jnp.where(t > 0, t, 1.0), 0.0, 1.0), 1.0)
         laying = tau <= f  # the window's tool-path is not finished
-        moved = [field(1 + c) + frac * (field(4 + c) - field(1 + c)) for c in range(3)]
-        laid = [
-            jax.lax.dynamic_slice_in_dim(w.laid[c, i], chunk * size, size).reshape(per_chunk, block) for c in range(3)
-        ]
-        pos.append([jnp.where(laying, laid[c], moved[c]) for c in range(3)])
+        coords = []
+        for c in range(3):
+            since, until = field(1 + c), field(4 + c)  # the last waypoint, the next first one
+            laid = jax.lax.dynamic_slice_in_dim(w.laid[c, i], chunk * size, size).reshape(per_chunk, block)
+            coords.append(jnp.where(laying, laid, since + frac * (until - since)))
+        pos.append(coords)
         active.append((sched.n_tasks[i] > 0) & (tau <= w.last_finish[i]))
     return pos, active
 

@@ -145,3 +145,9 @@ def test_distance_field_is_exact_at_nodes_and_within_its_bound():
     assert field.error_bound == pytest.approx(0.02 * np.sqrt(3))
     g = np.asarray(jax.grad(lambda p: field.distances(p))(jnp.array([0.1, 0.2, 0.15])))
     assert np.isfinite(g).all() and np.linalg.norm(g) <= 1.0 + 1e-6  # 1-Lipschitz
+    # Capped: min(distance, cap) at every node (the bounded k-d tree query prunes the far nodes).
+    capped = DistanceField.build(points, spacing=0.02, margin=0.2, cap=0.05)
+    assert np.array_equal(np.asarray(capped.values), np.minimum(np.asarray(field.values), 0.05))
+    assert np.asarray(capped.values).min() < 0.05 and np.mean(np.asarray(capped.values) == 0.05) > 0.5
+    with pytest.raises(ValueError, match="cap must be positive, got 0"):
+        DistanceField.build(points, cap=0.0)

@@ -8,8 +8,11 @@ autodiff of these functions (`position_jacobian`).
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from fpjax.kinematics.chain import Chain
 from fpjax.kinematics.transforms import axis_angle
@@ -45,6 +48,14 @@ def link_transforms(chain: Chain, q, root=None):
             k += 1
         out.append(t)
     return jnp.stack(out, axis=-3)
+
+
+def rest_transforms(chain: Chain) -> np.ndarray:
+    """[J + 1, 4, 4] numpy: `link_transforms` at q = 0, a constant of the robot (one compiled call, also
+    when first asked inside a jitted function: op by op it compiled some 45 small programs, a second
+    of a cold start)."""
+    with jax.ensure_compile_time_eval():
+        return np.asarray(jax.jit(partial(link_transforms, chain))(np.zeros(chain.dof)))
 
 
 def roller_frame(chain: Chain, q, root=None):

@@ -17,10 +17,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import jax
 import numpy as np
 
-from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.fk import rest_transforms
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 
@@ -46,8 +45,7 @@ class ArmReach:
         chain = robot.chain
         children = [j + 1 for j in chain.movable]
         shoulder, elbow, wrist = children[1], children[2], children[4]
-        with jax.ensure_compile_time_eval():  # a constant of the robot, even when first asked inside jit
-            p = np.asarray(link_transforms(chain, np.zeros(chain.dof)))[:, :3, 3]
+        p = rest_transforms(chain)[:, :3, 3]
         a = float(np.linalg.norm(p[elbow] - p[shoulder]))
         b = float(np.linalg.norm(p[wrist] - p[elbow]))
         tool = float(np.linalg.norm(p[-1] - p[wrist]))

@@ -244,7 +244,7 @@ class BasePlacer:
             sol = s.solve_step(jnp.asarray(x0), lower, upper, params)
             if not feasible(sol):
                 continue
-            path = s.solve_path(sol.x, full_lower, full_upper, params._replace(q_prev=jnp.asarray(q_prev)), wp, nm, dr)
+            path = s.solve_path(sol.x, full_lower, full_upper, params, wp, nm, dr)
             violation = np.asarray(path.violation)
             if violation.max() <= FEASIBLE:
                 return path, tried

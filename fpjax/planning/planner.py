@@ -75,9 +75,9 @@ def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, ins
 
 def _reach(robot: Robot) -> float:
     """Base top to the roller's centre with every joint at zero (the arm's length)."""
-    from fpjax.kinematics.fk import roller_frame
+    from fpjax.kinematics.fk import rest_transforms
 
-    return float(np.linalg.norm(np.asarray(roller_frame(robot.chain, np.zeros(robot.chain.dof))[:3, 3])))
+    return float(np.linalg.norm(rest_transforms(robot.chain)[-1, :3, 3]))
 
 
 class Planner:
@@ -87,7 +87,7 @@ class Planner:
         self, instance: Instance, mesh, robot: Robot, limits: Limits = DEFAULT_LIMITS, scene: Scene | None = None
     ):
         self.instance, self.robot = instance, robot
-        self.scene = scene or build_scene(instance, mesh, reach=_reach(robot))
+        self.scene = scene or build_scene(instance, mesh, _reach(robot), float(np.max(robot.spheres.radii)))
         self.problem = StepProblem(robot, self.scene, limits)
         self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1])
         p = self.problem

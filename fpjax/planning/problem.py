@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -127,9 +128,20 @@ class StepProblem:
         names = np.array(self.robot.spheres.link_names)
         return (names != "roller") & (names != "base_top"), names != "base_top"
 
+    @cached_property
+    def _link_transforms(self):
+        """Forward kinematics as a jitted function of its own: traced once and reused (with its
+        derivatives) by the dozen places a solve calls it, which otherwise retraced it each time (most
+        of the kernel's tracing time)."""
+        chain = self.robot.chain
+
+        def fk(x, base_z):
+            return link_transforms(chain, x[N_BASE : N_BASE + N_JOINTS], planar_pose(x[0], x[1], x[2], base_z))
+
+        return jax.jit(fk)
+
     def transforms(self, x, base_z):
-        root = planar_pose(x[0], x[1], x[2], base_z)
-        return link_transforms(self.robot.chain, x[N_BASE : N_BASE + N_JOINTS], root)
+        return self._link_transforms(x, base_z)
 
     def centers(self, x, base_z):
         return world_centers(self.robot.spheres, self.transforms(x, base_z))

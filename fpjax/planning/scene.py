@@ -26,6 +26,7 @@ from fpjax.kinematics.environment import DistanceField
 
 PART_SAMPLE_SPACING = 0.02  # m between the part's sampled points
 FIELD_SPACING = 0.01  # m: the solver's distance-field nodes
+FIELD_CAP_ROOM = 0.1  # m: the fields hold distances up to the largest sphere's radius plus this
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,10 @@ def footprint_halfplanes(points: np.ndarray) -> np.ndarray:
     return np.column_stack([eq[:, 0], eq[:, 1], -eq[:, 2]])
 
 
-def build_scene(instance: Instance, mesh: trimesh.Trimesh | None, reach: float) -> Scene:
+def build_scene(instance: Instance, mesh: trimesh.Trimesh | None, reach: float, sphere_radius: float) -> Scene:
+    """`sphere_radius`: the robot's largest collision sphere. The distance fields stop at it plus
+    FIELD_CAP_ROOM (far beyond every clearance margin the solver keeps): a sphere farther than that is
+    clear whatever the exact distance."""
     if mesh is not None:
         part = sample_mesh(mesh)
     else:
@@ -87,11 +91,12 @@ def build_scene(instance: Instance, mesh: trimesh.Trimesh | None, reach: float) 
     lo, hi = part[:, :2].min(axis=0), part[:, :2].max(axis=0)
     workspace = np.array([[lo[0] - reach, hi[0] + reach], [lo[1] - reach, hi[1] + reach]])
     obstacles = np.asarray(instance.environment, dtype=np.float64).reshape(-1, 3)
+    cap = sphere_radius + FIELD_CAP_ROOM
     return Scene(
         part_points=part,
         obstacle_points=obstacles,
-        part_field=DistanceField.build(part, spacing=FIELD_SPACING),
-        obstacle_field=DistanceField.build(obstacles, spacing=FIELD_SPACING) if len(obstacles) else None,
+        part_field=DistanceField.build(part, spacing=FIELD_SPACING, cap=cap),
+        obstacle_field=DistanceField.build(obstacles, spacing=FIELD_SPACING, cap=cap) if len(obstacles) else None,
         footprint=footprint_halfplanes(part),
         workspace=workspace,
     )

@@ -1,10 +1,15 @@
-"""The compiled kernels of Stage 2, built once per robot and scene and reused by every step:
+"""The compiled kernel of Stage 2, built once per robot and scene and reused by every step: the
+waypoints of one tool-path solved one after another from a pinned base (`_solve_waypoints`, a
+while-loop over a padded tool-path; each waypoint starts from the last one's solution and measures
+joint motion from it; it stops at the first waypoint it cannot solve). Both ways the planner uses it
+run the same compiled code:
 
-- `solve_step`: one start of one AIR's step (problem.py) through the augmented-Lagrangian solver;
-- `solve_path`: every waypoint of one tool-path from a pinned base in one call (a lax.scan, each
-  waypoint warm-started from the last): the reachability check of a candidate base, and the plan of
-  that tool-path when nothing else moves. Tool-paths are padded to the instance's most waypoints, so it
-  compiles once (the curved panel's tool-paths have 2 to 17 waypoints: 16 compilations before).
+- `solve_step`: one start of one AIR's step (problem.py): the kernel with a count of one;
+- `solve_path`: a whole tool-path in one call: the reachability check of a candidate base, and the plan
+  of that tool-path when nothing else moves.
+Tool-paths are padded to the instance's most waypoints and the count is an argument, so the kernel
+compiles once (the curved panel's tool-paths have 2 to 17 waypoints: 16 compilations with a scan per
+length; and one kernel for both uses, not two, halves what a first run compiles: about 12 s here).
 Single starts, not vmapped ones: on a CPU a vmapped while-loop runs every lane to the slowest one's
 iteration count (measured 5x slower per start), and a warm start rarely needs a second try.
 """
@@ -12,6 +17,7 @@ iteration count (measured 5x slower per start), and a warm start rarely needs a 
 from __future__ import annotations
 
 from functools import partial
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -29,13 +35,15 @@ def predict(equality, x, lower, upper, params, iterations: int = PREDICTOR_ITERA
     warm start a waypoint away lands near the new waypoint's manifold, so the augmented Lagrangian
     starts almost feasible and needs one or two outer iterations instead of a dozen."""
     free = (upper > lower).astype(x.dtype)
-    for _ in range(iterations):
+
+    def gauss_newton(_, x):
         r = equality(x, params)
         J = jax.jacfwd(equality)(x, params) * free
         dx = -J.T @ jnp.linalg.solve(J @ J.T + 1e-10 * jnp.eye(r.shape[0]), r)
         dx = dx * jnp.minimum(1.0, PREDICTOR_STEP / (jnp.max(jnp.abs(dx)) + 1e-30))
-        x = jnp.clip(x + dx, lower, upper)
-    return x
+        return jnp.clip(x + dx, lower, upper)
+
+    return jax.lax.fori_loop(0, iterations, gauss_newton, x)  # a loop, not unrolled: compiled once
 
 
 def _solve_step(problem: StepProblem, config: SolverConfig, x0, lower, upper, params: StepParams):
@@ -48,22 +56,37 @@ FEASIBLE = 1e-6  # largest violation a step may keep (m, or the sine of an angle
 FAR = 1e3  # m: where absent AIRs' spheres sit
 
 
+class PathSolution(NamedTuple):
+    x: jax.Array  # [M, n] each waypoint's solution (after the first failure: that failed solution)
+    violation: jax.Array  # [M] each waypoint's largest violation (inf where it was not solved)
+
+
 class StepSolver:
     def __init__(self, problem: StepProblem, reach_count: int, config: SolverConfig = STEP_CONFIG):
         self.problem = problem
         self.reach_count = reach_count  # rows of StepParams.reach_targets: the instance's most waypoints
         self.config = config
-        self.solve_step = jax.jit(partial(_solve_step, problem, config))
-        self._solve_path = jax.jit(partial(_solve_path, problem, config))
+        self._solve = jax.jit(partial(_solve_waypoints, problem, config))
         self.centers = jax.jit(problem.centers)
 
-    def solve_path(self, x0, lower, upper, params, waypoints, normals, directions):
-        """`_solve_path` on a tool-path padded to the instance's most waypoints by repeating its last one
-        (solved again from its own solution, at once), so that one compilation serves every tool-path."""
-        m = len(waypoints)
+    def _padded(self, arrays, m: int):
         pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
-        w, n, d = (jnp.asarray(np.asarray(a)[pad]) for a in (waypoints, normals, directions))
-        return jax.tree.map(lambda a: a[:m], self._solve_path(x0, lower, upper, params, w, n, d))
+        return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[pad]) for a in arrays)
+
+    def solve_step(self, x0, lower, upper, params) -> Solution:
+        """One start x0 at `params`' waypoint, joint motion measured from `params.q_prev`."""
+        w, n, d = self._padded((params.waypoint, params.normal, params.direction), 1)
+        return self._solve(x0, lower, upper, params, w, n, d, jnp.int32(1))[0]
+
+    def solve_path(self, x0, lower, upper, params, waypoints, normals, directions) -> PathSolution:
+        """Every waypoint of a tool-path (waypoints, normals, directions [M, 3]) from x0, the first one's
+        joint motion measured from x0 (the first waypoint's own solution: it stays there)."""
+        m = len(waypoints)
+        w, n, d = self._padded((waypoints, normals, directions), m)
+        x0 = jnp.asarray(x0)
+        params = params._replace(q_prev=x0[N_BASE : N_BASE + N_JOINTS])
+        _, xs, violation = self._solve(x0, lower, upper, params, w, n, d, jnp.int32(m))
+        return PathSolution(xs[:m], violation[:m])
 
     def params(
         self, waypoint, normal, direction, q_prev, base_prev, base_z, others, w_joint=1.0, w_base=0.0, reach=None
@@ -95,29 +118,44 @@ class StepSolver:
         )
 
 
-def _solve_path(
-    problem: StepProblem, config: SolverConfig, x0, lower, upper, params: StepParams, waypoints, normals, directions
+def _solve_waypoints(
+    problem: StepProblem,
+    config: SolverConfig,
+    x0,
+    lower,
+    upper,
+    params: StepParams,
+    waypoints,
+    normals,
+    directions,
+    count,
 ):
-    """Solutions [M] along one tool-path (waypoints, normals, directions [M, 3]) from a pinned base; each
-    waypoint starts from the previous one's solution and measures joint motion from it."""
+    """Waypoints 0 .. count-1 (waypoints, normals, directions [M, 3]) one after another: waypoint 0 from
+    x0 with `params.q_prev`, each later one from the last solution and its joints; stops after the first
+    waypoint whose violation exceeds FEASIBLE. Returns the last solved waypoint's Solution, and every
+    waypoint's x [M, n] and violation [M] (PathSolution's)."""
+    M = waypoints.shape[0]
+    p0 = params._replace(waypoint=waypoints[0], normal=normals[0], direction=directions[0])
+    g0, h0 = problem.inequality(x0, p0), problem.equality(x0, p0)
+    inf = jnp.asarray(jnp.inf, x0.dtype)
+    none = Solution(x0, problem.objective(x0, p0), g0, h0, inf, jnp.int32(MAX_ITERATIONS), jnp.int32(0), jnp.int32(0))
 
-    def step(carry, wnd):
-        x, failed = carry
-        w, n, d = wnd
-        p = params._replace(waypoint=w, normal=n, direction=d, q_prev=x[N_BASE : N_BASE + N_JOINTS])
+    def cond(c):
+        j, _, failed, _, _, _ = c
+        return (j < count) & ~failed
 
-        def skip(x):  # a waypoint after a failed one: not worth solving, reported as failed too
-            g, h = problem.inequality(x, p), problem.equality(x, p)
-            zero = jnp.int32(0)
-            return Solution(
-                x, problem.objective(x, p), g, h, jnp.asarray(jnp.inf, x.dtype), jnp.int32(MAX_ITERATIONS), zero, zero
-            )
+    def body(c):
+        j, x, _, _, xs, violation = c
+        q_prev = jnp.where(j == 0, params.q_prev, x[N_BASE : N_BASE + N_JOINTS])
+        p = params._replace(waypoint=waypoints[j], normal=normals[j], direction=directions[j], q_prev=q_prev)
+        sol = _solve_step(problem, config, x, lower, upper, p)
+        failed = ~(sol.violation <= FEASIBLE)
+        return j + 1, sol.x, failed, sol, xs.at[j].set(sol.x), violation.at[j].set(sol.violation)
 
-        sol = jax.lax.cond(failed, skip, lambda x: _solve_step(problem, config, x, lower, upper, p), x)
-        return (sol.x, failed | ~(sol.violation <= FEASIBLE)), sol
-
-    _, sols = jax.lax.scan(step, (x0, jnp.asarray(False)), (waypoints, normals, directions))
-    return sols
+    init = (jnp.int32(0), x0, jnp.asarray(False), none, jnp.zeros((M, x0.shape[0]), x0.dtype), jnp.full(M, inf))
+    solved, x, _, last, xs, violation = jax.lax.while_loop(cond, body, init)
+    xs = jnp.where((jnp.arange(M) < solved)[:, None], xs, x)  # unsolved waypoints keep the failed solution
+    return last, xs, violation
 
 
 def feasible(sol: Solution) -> bool:

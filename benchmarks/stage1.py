@@ -36,20 +36,30 @@ from fpjax.surfaces import PAPER_PARTS  # noqa: E402
 NAMES = ("makespan", "min_distance", "consecutive_distance")
 
 
+BLOCK_SECONDS = 0.5  # each side's timed block runs at least this long
+
+
+def timed_rate(fn, population: int, seconds: float = BLOCK_SECONDS) -> float:
+    """Evaluations per second of `fn` (one population a call), called back to back for `seconds`."""
+    calls, t0 = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < seconds or calls == 0:
+        fn()
+        calls += 1
+    return population * calls / elapsed
+
+
 def block_rates(ours, theirs, population: int, rounds: int) -> dict[str, float]:
     """Evaluations per second of both, timed in alternating blocks (this machine's speed drifts by tens
     of percent over a minute): the median and the best block of each, and the median of the blocks'
-    ratios. Each block starts with an untimed call: a search calls back to back, so neither side is
-    timed cold."""
+    ratios. Each block starts with an untimed call and runs BLOCK_SECONDS: a search calls back to back,
+    so neither side is timed cold (measured: the first ten calls of ours after numpy's run 30-40 %
+    slower than the next hundred, and blocks of ten calls, 40 ms, swung from 37,000 to 70,000 a second)."""
     ours(), theirs()  # compile and warm up
     r_ours, r_theirs = [], []
     for _ in range(rounds):
-        for fn, rates, calls in ((ours, r_ours, 10), (theirs, r_theirs, 3)):
+        for fn, rates in ((ours, r_ours), (theirs, r_theirs)):
             fn()
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                fn()
-            rates.append(population * calls / (time.perf_counter() - t0))
+            rates.append(timed_rate(fn, population))
     r_ours, r_theirs = np.array(r_ours), np.array(r_theirs)
     return {
         "ours": float(np.median(r_ours)),

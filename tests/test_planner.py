@@ -97,6 +97,14 @@ def test_padded_path_solve_equals_the_unpadded_one(planned):
         one_by_one.append(np.asarray(x))
     np.testing.assert_allclose(np.asarray(padded.x), np.array(one_by_one), atol=1e-7)
     assert float(np.max(padded.violation)) <= 1e-6
+    # It stops at the first waypoint it cannot solve: from a base 3 m farther out the first one fails,
+    # the later ones are not tried (violation inf) and hold that failed solution.
+    far = result.bases[t, i] + np.array([3.0, 0.0, 0.0])
+    far_lower, far_upper = planner.problem.bounds(far, base_free=False)
+    failed = s.solve_path(x0.at[0].add(3.0), far_lower, far_upper, params, w, nm, d)
+    assert 1e-6 < float(failed.violation[0]) < np.inf
+    assert np.all(np.isinf(np.asarray(failed.violation[1:])))
+    np.testing.assert_array_equal(np.asarray(failed.x[1:]), np.broadcast_to(failed.x[0], failed.x[1:].shape))
 
 
 def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):

@@ -10,7 +10,9 @@ Order of candidates, first success wins:
    distinct candidates are polished by the solver (base motion first, then joint motion with the base
    pinned).
 3. a ring of bases around the tool-path (`ring_guesses`), nearest the previous base first, with the
-   reach rows and placing margins below, then without them.
+   reach rows and placing margins below, then without them;
+4. the base of the candidate that planned the most waypoints, moved away from and towards the first
+   waypoint it failed (`SHIFTS`).
 A candidate succeeds when the whole tool-path is reachable from it: `solve_path` plans every waypoint
 with the base pinned, against the other AIRs' present poses. A base from which some waypoint is
 certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1. When no
@@ -41,6 +43,7 @@ SEARCH_STD = 0.3
 PENALTY = 1e3
 CANDIDATES = 3  # polished per search run
 PATHS_PER_BASE = 4  # first-waypoint solutions of one base whose whole tool-path is tried
+SHIFTS = (0.1, -0.1, 0.2, -0.2)  # m: the last resort's base moves away from (+) a waypoint it cannot reach
 
 
 @dataclass(frozen=True)
@@ -268,8 +271,33 @@ class BasePlacer:
         self._partial, self._partial_lead = None, 0
         placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr)
         if not placement.found and self._partial is not None:
-            return self._result(self._partial, placement.x, placement.candidates_tried)
+            tried = placement.candidates_tried
+            if mobile:
+                path, n = self._shifted(base_z, q_prev, others, wp, nm, dr)
+                tried += n
+                if path is not None:
+                    return self._result(path, path.x[0], tried)
+            return self._result(self._partial, placement.x, tried)
         return placement
+
+    def _shifted(self, base_z, q_prev, others, wp, nm, dr):
+        """The base of the plan that lays the most waypoints, moved towards and away from the first waypoint
+        it fails (SHIFTS, in x y; yaw kept): a tool-path whose every candidate stops at one waypoint
+        usually has the arm at its folded or stretched limit there (measured: the curved panel's L2-P07,
+        every one of 144 candidates stopped at waypoint 7 with the elbow at its limit)."""
+        x = np.asarray(self._partial.x[0])
+        base, target = x[:N_BASE], wp[self._partial_lead]
+        away = base[:2] - target[:2]
+        away = away / max(float(np.linalg.norm(away)), 1e-9)
+        frames = self.problem.reach_targets(wp, nm, dr)
+        tried = 0
+        for shift in SHIFTS:
+            b = np.array([*(base[:2] + shift * away), base[2]])
+            path, n = self._path_from(np.concatenate([b, x[N_BASE:]]), b, base_z, q_prev, others, wp, nm, dr, frames)
+            tried += n
+            if path is not None:
+                return path, tried
+        return None, tried
 
     def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
         base_prev = np.asarray(base_prev, float)

@@ -43,7 +43,9 @@ def predict(equality, x, lower, upper, params, iterations: int = PREDICTOR_ITERA
         dx = dx * jnp.minimum(1.0, PREDICTOR_STEP / (jnp.max(jnp.abs(dx)) + 1e-30))
         return jnp.clip(x + dx, lower, upper)
 
-    return jax.lax.fori_loop(0, iterations, gauss_newton, x)  # a loop, not unrolled: compiled once
+    for _ in range(iterations):  # unrolled: a fori_loop compiles 0.6 s faster but rounds differently
+        x = gauss_newton(_, x)
+    return x
 
 
 def _solve_step(problem: StepProblem, config: SolverConfig, x0, lower, upper, params: StepParams):

@@ -36,7 +36,7 @@ def predict(equality, x, lower, upper, params, iterations: int = PREDICTOR_ITERA
     starts almost feasible and needs one or two outer iterations instead of a dozen."""
     free = (upper > lower).astype(x.dtype)
 
-    def gauss_newton(_, x):
+    def gauss_newton(x):
         r = equality(x, params)
         J = jax.jacfwd(equality)(x, params) * free
         dx = -J.T @ jnp.linalg.solve(J @ J.T + 1e-10 * jnp.eye(r.shape[0]), r)
@@ -44,7 +44,7 @@ def predict(equality, x, lower, upper, params, iterations: int = PREDICTOR_ITERA
         return jnp.clip(x + dx, lower, upper)
 
     for _ in range(iterations):  # unrolled: a fori_loop compiles 0.6 s faster but rounds differently
-        x = gauss_newton(_, x)
+        x = gauss_newton(x)
     return x
 
 

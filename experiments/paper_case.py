@@ -5,6 +5,8 @@ figures, and `report.md`, all in the study's run folder; the report is made from
 from __future__ import annotations
 
 import dataclasses
+import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,8 +69,11 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     }
     args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
     args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
-    allocate_once(run, "allocation.json", stage1, args, stage="allocation")
     stage2 = {**stage1, "plan_steps": config.plan_steps}
+    warming = None if run.done("plan", stage2, "plan.json") else warm_up_stage2(config.part, config.airs)
+    allocate_once(run, "allocation.json", stage1, args, stage="allocation")
+    if warming is not None:
+        warming.join()
     if not run.done("plan", stage2, "plan.json"):
         args = ["plan", run / "allocation.json", "-o", run / "plan.json"]
         if run_fpjax(args + (["--steps", config.plan_steps] if config.plan_steps else []), run / "plan.log") > 1:
@@ -77,6 +82,32 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     write_report(run.path, paper, command_line(config.module, config.mode))
     print(f"wrote {run / 'report.md'}")
     return 0 if read_json(run / "plan.json")["report"]["feasible"] else 1
+
+
+def warm_up_stage2(part: str, airs: int) -> threading.Thread | None:
+    """With JAX's persistent compilation cache on, compile Stage 2's kernels for this part and number of
+    AIRs in a thread while Stage 1 runs (XLA compiles one program per core; `fpjax plan` then reads them
+    from disk): a first run saves most of Stage 2's compiling. Without the cache it would compile them
+    twice, so it does nothing. A failure here only loses the head start."""
+    import jax
+
+    if not jax.config.jax_compilation_cache_dir:
+        return None
+
+    def work():
+        try:
+            from fpjax.kinematics.robots import load_robot
+            from fpjax.parts import open_part
+            from fpjax.planning.planner import Planner
+
+            built = open_part(part)
+            Planner(built.instance, built.mesh, load_robot()).warm_up(airs)
+        except Exception as err:  # noqa: BLE001  (the plan compiles for itself then)
+            print(f"Stage 2 warm-up skipped: {err}", file=sys.stderr)
+
+    thread = threading.Thread(target=work, name="stage2-warm-up", daemon=True)
+    thread.start()
+    return thread
 
 
 def write_report(folder: Path, paper: PaperTable, command: str) -> str:

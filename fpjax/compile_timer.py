@@ -1,17 +1,23 @@
-"""Seconds JAX spends tracing and compiling, from its own monitoring events (so cached calls count 0)."""
+"""Seconds JAX spends tracing and compiling, from its own monitoring events (so cached calls count 0),
+per thread: what another thread compiles meanwhile (experiments warm Stage 2 up while Stage 1 runs) is
+not counted."""
 
 from __future__ import annotations
+
+import threading
+from collections import defaultdict
 
 import jax
 
 _BACKEND = "/jax/core/compile/backend_compile_duration"
-_totals = {"seconds": 0.0, "compiles": 0}
+_totals = defaultdict(lambda: {"seconds": 0.0, "compiles": 0})  # thread id -> totals
 
 
 def _listener(event: str, duration: float, **_) -> None:
     if event.startswith("/jax/core/compile/"):
-        _totals["seconds"] += duration
-        _totals["compiles"] += event == _BACKEND
+        totals = _totals[threading.get_ident()]
+        totals["seconds"] += duration
+        totals["compiles"] += event == _BACKEND
 
 
 jax.monitoring.register_event_duration_secs_listener(_listener)
@@ -21,10 +27,11 @@ class CompileTimer:
     """`with CompileTimer() as t: ...` then t.seconds (tracing + compiling) and t.compiles (XLA compiles)."""
 
     def __enter__(self):
-        self._start = dict(_totals)
+        self._totals = _totals[threading.get_ident()]
+        self._start = dict(self._totals)
         return self
 
     def __exit__(self, *exc):
-        self.seconds = _totals["seconds"] - self._start["seconds"]
-        self.compiles = _totals["compiles"] - self._start["compiles"]
+        self.seconds = self._totals["seconds"] - self._start["seconds"]
+        self.compiles = self._totals["compiles"] - self._start["compiles"]
         return False

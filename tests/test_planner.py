@@ -107,6 +107,29 @@ def test_padded_path_solve_equals_the_unpadded_one(planned):
     np.testing.assert_array_equal(np.asarray(failed.x[1:]), np.broadcast_to(failed.x[0], failed.x[1:].shape))
 
 
+def test_warm_up_compiles_every_kernel_a_plan_uses(dome_part):
+    # Experiments warm a Planner up in a thread while Stage 1 runs; the plan must then compile nothing
+    # big (its kernels compile in seconds; what is left are tiny programs such as a key split).
+    import jax
+
+    inst = patch_instance(dome_part)
+    planner = Planner(inst, dome_part[1], load_robot())
+    planner.warm_up(2)
+    durations = []
+
+    def listener(event, duration, **_):
+        if event.endswith("backend_compile_duration"):
+            durations.append(duration)
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    try:
+        result = planner.plan(identical_airs(2, transition_time=19.72), SEQUENCES, max_steps=6)
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listener)
+    assert len(result.waypoint_of) == 6 and not result.failures
+    assert max(durations, default=0.0) < 0.5
+
+
 def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):
     part, planner, airs, result = planned
     plan = plan_data(result, planner, airs, "dome-patch", None, "test#0")

@@ -23,7 +23,6 @@ other AIRs move on meanwhile; each step re-solves against their poses at that st
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -32,7 +31,7 @@ from evosax.algorithms import CMA_ES
 
 from fpjax.kinematics.arm_ik import roller_solutions
 from fpjax.kinematics.reach import beyond_every_base, within_reach
-from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem
+from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
 
 REACH_GUESS = (0.0, 0.2, 1.5, 0.0, 0.1, 0.0)  # rad: the arm bent over, roller pointing down, ahead of the base
@@ -210,7 +209,7 @@ class BasePlacer:
     def __init__(self, solver: StepSolver, seed: int = 0):
         self.solver = solver
         self.problem = solver.problem
-        self.search = jax.jit(partial(_search, self.problem))
+        self.search = jit_with_fields(self.problem, _search)
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 

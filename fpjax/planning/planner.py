@@ -25,10 +25,10 @@ from fpjax.instance import Instance
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 from fpjax.planning.base import BasePlacer, arm_guesses, base_guess
-from fpjax.planning.problem import DEFAULT_LIMITS, N_BASE, N_JOINTS, Limits, StepProblem
+from fpjax.planning.problem import DEFAULT_LIMITS, N_BASE, N_JOINTS, Limits, StepProblem, jit_with_fields
 from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
-from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
+from fpjax.planning.steps import FAR, FEASIBLE, StepSolver, feasible
 from fpjax.planning.timeline import Timeline, build_timeline
 
 
@@ -80,6 +80,10 @@ def _reach(robot: Robot) -> float:
     return float(np.linalg.norm(rest_transforms(robot.chain)[-1, :3, 3]))
 
 
+def _violation(problem: StepProblem, x, params):
+    return violation_of(problem.inequality(x, params), problem.equality(x, params))
+
+
 class Planner:
     """Compiled once per robot and scene; `plan` runs any allocation of that instance."""
 
@@ -91,8 +95,29 @@ class Planner:
         self.problem = StepProblem(robot, self.scene, limits)
         self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1])
         p = self.problem
-        self._violation = jax.jit(lambda x, prm: violation_of(p.inequality(x, prm), p.equality(x, prm)))
+        self._violation = jit_with_fields(p, _violation)
         self._directions = {}
+
+    def warm_up(self, n_airs: int, seed: int = 0) -> None:
+        """Call every compiled kernel `plan` uses, once, with the shapes a plan of `n_airs` AIRs gives
+        them (at the first tool-path's first waypoint): with JAX's persistent compilation cache on, a
+        later Planner of the same part and robot then reads them from disk instead of compiling."""
+        s, p = self.solver, self.problem
+        w, nm, d = self.path_arrays(0)
+        base_z = float(self.robot.base_size[2])
+        placer = BasePlacer(s, seed)
+        base = base_guess(placer.center, w[0])
+        q = np.zeros(N_JOINTS)
+        others = np.full(((n_airs - 1) * len(self.robot.spheres.radii), 3), FAR) if n_airs > 1 else None
+        params = s.params(w[0], nm[0], d[0], q, base, base_z, others)
+        x0 = jnp.asarray(np.concatenate([base, q, [1.0]]))
+        lower, upper = p.bounds(base, base_free=False)
+        s.solve_step(x0, lower, upper, params)
+        self._violation(x0, params)
+        s.centers(x0, base_z)
+        free_lower, free_upper = p.bounds(base, base_free=True)
+        search = s.params(w[0], nm[0], d[0], q, base, base_z, others, w_joint=0.0, w_base=1.0, reach=(w, nm, d))
+        placer.search(jax.random.key(seed), x0[:-1], free_lower, free_upper, search)
 
     def path_arrays(self, k: int):
         """Waypoints, normals and laying directions [M_k, 3] of tool-path k."""

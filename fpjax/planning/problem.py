@@ -27,6 +27,7 @@ validator, which measures exactly.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
@@ -143,6 +144,15 @@ class StepProblem:
     def transforms(self, x, base_z):
         return self._link_transforms(x, base_z)
 
+    def with_fields(self, fields) -> StepProblem:
+        """The same problem reading its distance fields (part, obstacles) from `fields`: inside a jitted
+        function they are then arguments, not constants compiled into the program."""
+        scene = dataclasses.replace(self.scene, part_field=fields[0], obstacle_field=fields[1])
+        out = dataclasses.replace(self, scene=scene)
+        for name in ("arm", "_link_transforms"):  # cached once, shared: neither reads the fields
+            out.__dict__[name] = getattr(self, name)
+        return out
+
     def centers(self, x, base_z):
         return world_centers(self.robot.spheres, self.transforms(x, base_z))
 
@@ -239,3 +249,17 @@ class StepProblem:
             lower[:3] = [ws[0, 0], ws[1, 0], -2 * np.pi]
             upper[:3] = [ws[0, 1], ws[1, 1], 2 * np.pi]
         return lower, upper
+
+
+def jit_with_fields(problem: StepProblem, fn):
+    """`jax.jit` of fn(problem, *args) that passes the problem's distance fields as arguments: compiled
+    in as constants (the dome's 1 cm field is 26 MB) they made every cached kernel tens of megabytes,
+    read back in 4.6 s instead of 0.6 s."""
+
+    def kernel(fields, *args):
+        return fn(problem.with_fields(fields), *args)
+
+    kernel.__name__ = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__", "kernel")
+    compiled = jax.jit(kernel)
+    fields = (problem.scene.part_field, problem.scene.obstacle_field)
+    return lambda *args: compiled(fields, *args)

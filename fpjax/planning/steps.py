@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fpjax.planning.problem import N_BASE, N_JOINTS, StepParams, StepProblem
+from fpjax.planning.problem import N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields
 from fpjax.planning.solver import MAX_ITERATIONS, Solution, SolverConfig, solve
 
 PREDICTOR_ITERATIONS = 3
@@ -68,7 +68,7 @@ class StepSolver:
         self.problem = problem
         self.reach_count = reach_count  # rows of StepParams.reach_targets: the instance's most waypoints
         self.config = config
-        self._solve = jax.jit(partial(_solve_waypoints, problem, config))
+        self._solve = jit_with_fields(problem, partial(_solve_waypoints, config=config))
         self.centers = jax.jit(problem.centers)
 
     def _padded(self, arrays, m: int):
@@ -122,7 +122,6 @@ class StepSolver:
 
 def _solve_waypoints(
     problem: StepProblem,
-    config: SolverConfig,
     x0,
     lower,
     upper,
@@ -131,6 +130,7 @@ def _solve_waypoints(
     normals,
     directions,
     count,
+    config: SolverConfig = STEP_CONFIG,
 ):
     """Waypoints 0 .. count-1 (waypoints, normals, directions [M, 3]) one after another: waypoint 0 from
     x0 with `params.q_prev`, each later one from the last solution and its joints; stops after the first

@@ -70,11 +70,12 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     args = ["allocate", config.part, "--airs", config.airs, "--objectives", ",".join(config.objectives)]
     args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
     stage2 = {**stage1, "plan_steps": config.plan_steps}
-    warming = None if run.done("plan", stage2, "plan.json") else warm_up_stage2(config.part, config.airs)
+    planned = run.done("plan", stage2, "plan.json")
+    warming = None if planned else warm_up_stage2(config.part, config.airs)
     allocate_once(run, "allocation.json", stage1, args, stage="allocation")
     if warming is not None:
         warming.join()
-    if not run.done("plan", stage2, "plan.json"):
+    if not planned:
         args = ["plan", run / "allocation.json", "-o", run / "plan.json"]
         if run_fpjax(args + (["--steps", config.plan_steps] if config.plan_steps else []), run / "plan.log") > 1:
             raise RuntimeError(f"fpjax plan failed: see {run / 'plan.log'}")  # 1: planned, some waypoint unreached

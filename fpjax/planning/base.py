@@ -268,18 +268,19 @@ class BasePlacer:
         waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
         each later waypoint against the others' poses at its own step, and report it if it fails."""
         self._partial, self._partial_lead = None, 0
-        placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr)
+        frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
+        placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
         if not placement.found and self._partial is not None:
             tried = placement.candidates_tried
             if mobile:
-                path, n = self._shifted(base_z, q_prev, others, wp, nm, dr)
+                path, n = self._shifted(base_z, q_prev, others, wp, nm, dr, frames)
                 tried += n
                 if path is not None:
                     return self._result(path, path.x[0], tried)
             return self._result(self._partial, placement.x, tried)
         return placement
 
-    def _shifted(self, base_z, q_prev, others, wp, nm, dr):
+    def _shifted(self, base_z, q_prev, others, wp, nm, dr, frames):
         """The base of the plan that lays the most waypoints, moved towards and away from the first waypoint
         it fails (SHIFTS, in x y; yaw kept): a tool-path whose every candidate stops at one waypoint
         usually has the arm at its folded or stretched limit there (measured: the curved panel's L2-P07,
@@ -288,7 +289,6 @@ class BasePlacer:
         base, target = x[:N_BASE], wp[self._partial_lead]
         away = base[:2] - target[:2]
         away = away / max(float(np.linalg.norm(away)), 1e-9)
-        frames = self.problem.reach_targets(wp, nm, dr)
         tried = 0
         for shift in SHIFTS:
             b = np.array([*(base[:2] + shift * away), base[2]])
@@ -298,10 +298,9 @@ class BasePlacer:
                 return path, tried
         return None, tried
 
-    def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
+    def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr, frames) -> Placement:
         base_prev = np.asarray(base_prev, float)
         x_prev = np.concatenate([base_prev, q_prev, [1.0]])
-        frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
         path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, not mobile)
         if path is not None or not mobile:
             return self._result(path, x_prev, tried)

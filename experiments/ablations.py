@@ -2,8 +2,9 @@
 left out, and the solution each search picks measured on every objective (recomputed from its sequences,
 fpjax.allocation.sequences), beside case study 2's setting (objectives 1-3) and the paper's numbers.
 
-Comparison 1 puts the AIRs on fixed bases: the paper's two, as placed in its Fig. 14, cannot lay the whole
-dome with our arm (docs/model.md, Known limits), so ours uses four bases around it, 1.1 m from its axis.
+Comparison 1 puts the AIRs on fixed bases: two cannot lay the whole dome with our arm, wherever they stand
+(docs/model.md, Known limits), so ours uses four bases around it, 1.1 m from its axis, each facing it; the
+default and full presets also plan its chosen solution (Stage 2) and report the validator's verdict.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.common import UNITS, allocate_once, best_index, fmt, markdown_table
+from experiments.common import UNITS, allocate_once, best_index, fmt, markdown_table, run_fpjax
 from fpjax.allocation_file import parse_airs
 from fpjax.files import read_json, write_json_atomic
 
@@ -89,6 +90,38 @@ def run_ablations(run, budget: dict) -> None:
         allocate_once(run, f"{ab.stem}.json", {"command": [str(a) for a in args]}, args)
 
 
+FIXED_PLAN = "c1-fixed-f124.plan.json"  # Stage 2 of Comparison 1's chosen solution
+
+
+def plan_fixed(run, budget: dict) -> None:
+    """`fpjax plan` of Comparison 1's chosen solution (skipped when done from the same settings)."""
+    settings = {**budget, "stage": "plan"}
+    if run.done(FIXED_PLAN, settings, FIXED_PLAN):
+        return
+    alloc = run / f"{ABLATIONS[0].stem}.json"
+    if run_fpjax(["plan", alloc, "-o", run / FIXED_PLAN], run / FIXED_PLAN.replace(".json", ".log")) > 1:
+        raise RuntimeError(f"fpjax plan failed: see {run / FIXED_PLAN.replace('.json', '.log')}")
+    run.finish(FIXED_PLAN, settings)
+
+
+def fixed_plan_lines(folder: Path) -> list[str]:
+    """What Stage 2 made of Comparison 1's chosen solution, when it was planned."""
+    if not (folder / FIXED_PLAN).exists():
+        return [
+            "Stage 2 of Comparison 1 is not run by the quick preset (`python -m experiments.case_study_3` plans it).",
+            "",
+        ]
+    plan = read_json(folder / FIXED_PLAN)
+    rep = plan["report"]
+    planned = {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}
+    verdict = "every constraint holds" if rep["feasible"] else f"{len(rep['violations'])} violations"
+    return [
+        f"Stage 2 of Comparison 1's chosen solution (`{FIXED_PLAN}`): {len(plan['steps'])} steps, "
+        f"{len(planned)} waypoints planned, {len(rep['unreached'])} unreached; {verdict}.",
+        "",
+    ]
+
+
 def picked(alloc: dict, pick: str) -> int:
     return alloc["chosen"] if pick == "chosen" else best_index(alloc["solutions"], pick)
 
@@ -138,10 +171,11 @@ def report_lines(folder: Path) -> list[str]:
         "",
         "Each search's picked solution measured on every objective (recomputed from its sequences; "
         "`measured.json`). Objectives: 1 makespan, 2 min distance, 3 consecutive distance, 4 reachability. "
-        f"Comparison 1 uses {n_fixed} fixed bases ({FIXED_BASES}): the paper's two cannot lay the whole dome "
-        "with our arm; the others 2 mobile AIRs. Files `c*.json`.",
+        f"Comparison 1 uses {n_fixed} fixed bases ({FIXED_BASES}, each facing the dome): two cannot lay the "
+        "whole dome with our arm (docs/model.md, Known limits); the others 2 mobile AIRs. Files `c*.json`.",
         "",
         markdown_table(head, rows),
         "",
         *[line + "\n" for line in alone],
+        *fixed_plan_lines(folder),
     ]

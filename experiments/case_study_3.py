@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.ablations import measure, report_lines, run_ablations
+from experiments.ablations import measure, plan_fixed, report_lines, run_ablations
 from experiments.common import (
     RunFolder,
     allocate_once,
@@ -35,6 +35,7 @@ class Config:
     population: int = 200
     generations: int = 500
     seed: int = 0
+    plan_fixed: bool = True  # Stage 2 of Comparison 1's chosen solution (the fixed bases)
     mode: str = "default"
     out: str | None = None
 
@@ -46,7 +47,9 @@ class Config:
 DEFAULT = Config()
 # quick: the whole study on each search's initial population of 40 (no generation: its seven searches
 # compile no generation step, which is most of their compiling), for the tests and a first look
-QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=0, mode="quick")
+QUICK = dataclasses.replace(
+    DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=0, plan_fixed=False, mode="quick"
+)
 FULL = dataclasses.replace(DEFAULT, population=1000, generations=5000, mode="full")
 CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 
@@ -63,6 +66,8 @@ def main(config: Config = DEFAULT) -> int:
         args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
         allocate_once(run, f"{part}-{n}-airs.json", {"objectives": list(config.objectives), **budget}, args)
     run_ablations(run, budget)
+    if config.plan_fixed:
+        plan_fixed(run, budget)
     measure(run.path)
     write_report(run.path, config.parts, config.airs, command_line("case_study_3", config.mode))
     print(f"wrote {run / 'report.md'}")

@@ -53,7 +53,10 @@ def add_allocate_parser(sub) -> None:
     p.add_argument("--idle-weight", type=nonnegative_number, default=None, help="idle weight omega (1)")
     p.add_argument("--airs-file", help="JSON with the `airs` list of FORMATS.md, for AIRs that differ")
     p.add_argument(
-        "--fixed-bases", type=_bases, default=None, help="fixed bases, x,y,z;x,y,z: the centre of each base's top"
+        "--fixed-bases",
+        type=_bases,
+        default=None,
+        help="fixed bases, x,y,z;x,y,z: the centre of each base's top; each base faces the part's centre",
     )
     p.add_argument(
         "--robot",
@@ -77,7 +80,9 @@ def add_allocate_parser(sub) -> None:
 
 
 def airs_from_args(args, part) -> tuple[AIRSpec, ...]:
-    """The AIRs: from --airs-file, or --airs identical ones (mobile, or fixed at --fixed-bases)."""
+    """The AIRs: from --airs-file, or --airs identical ones (mobile, or fixed at --fixed-bases). A fixed
+    base given no yaw faces the part's centre (the mean of its waypoints, in x and y)."""
+    centre = part.instance.centre_xy
     if args.airs_file:
         clash = [
             flag
@@ -94,7 +99,7 @@ def airs_from_args(args, part) -> tuple[AIRSpec, ...]:
             raise InputError(args.airs_file, None, f"--airs-file describes every AIR: drop {', '.join(clash)}")
         from fpjax.allocation_file import read_airs_file
 
-        return read_airs_file(args.airs_file)
+        return read_airs_file(args.airs_file, face=centre)
     n = args.airs if args.airs is not None else (len(args.fixed_bases) if args.fixed_bases else 2)
     if args.fixed_bases is not None and len(args.fixed_bases) != n:
         raise InputError("--fixed-bases", None, f"{len(args.fixed_bases)} bases for {n} AIRs")
@@ -104,6 +109,7 @@ def airs_from_args(args, part) -> tuple[AIRSpec, ...]:
         transition_time=args.transition if args.transition is not None else part.default_transition_time,
         idle_weight=args.idle_weight if args.idle_weight is not None else 1.0,
         positions=args.fixed_bases,
+        face=centre,
     )
 
 

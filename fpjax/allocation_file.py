@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from fpjax import __version__
-from fpjax.config import OBJECTIVES, AIRSpec
+from fpjax.config import OBJECTIVES, AIRSpec, facing_yaw
 from fpjax.errors import InputError, key_path
 from fpjax.files import check_keys, read_json, write_json_atomic
 from fpjax.instance import Instance
@@ -41,8 +41,9 @@ def _positive(value: Any, file: str, where: str, allow_zero: bool = False) -> fl
     return float(value)
 
 
-def parse_airs(data: Any, file: str, where: str = "airs") -> tuple[AIRSpec, ...]:
-    """The `airs` list of FORMATS.md (also accepted as a file holding just the list, or {"airs": [...]})."""
+def parse_airs(data: Any, file: str, where: str = "airs", face=None) -> tuple[AIRSpec, ...]:
+    """The `airs` list of FORMATS.md (also accepted as a file holding just the list, or {"airs": [...]}).
+    A fixed base without `yaw` faces `face` (x, y: the part's centre), or has yaw 0 without it."""
     if isinstance(data, dict) and set(data) == {"airs"}:
         data = data["airs"]
     if not isinstance(data, list) or not data:
@@ -69,7 +70,7 @@ def parse_airs(data: Any, file: str, where: str = "airs") -> tuple[AIRSpec, ...]
             position = tuple(float(c) for c in pos)
         elif "position" in base:
             raise InputError(file, f"{at}.base.position", "a mobile base has no fixed position", base["position"])
-        yaw = base.get("yaw", 0.0)
+        yaw = base.get("yaw", 0.0 if position is None or face is None else facing_yaw(position, face))
         if isinstance(yaw, bool) or not isinstance(yaw, (int, float)) or not np.isfinite(yaw):
             raise InputError(file, f"{at}.base.yaw", "expected a number (radians)", yaw)
         name = item.get("name", f"air{i + 1}")
@@ -187,5 +188,6 @@ def load_allocation(path: str | os.PathLike, instance: Instance) -> dict:
     return parse_allocation(read_json(path), str(path), instance)
 
 
-def read_airs_file(path: str | os.PathLike) -> tuple[AIRSpec, ...]:
-    return parse_airs(read_json(path), str(Path(path)))
+def read_airs_file(path: str | os.PathLike, face=None) -> tuple[AIRSpec, ...]:
+    """The AIRs of an airs file; fixed bases without a yaw face `face` (x, y)."""
+    return parse_airs(read_json(path), str(Path(path)), face=face)

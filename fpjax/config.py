@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 OBJECTIVES = ("makespan", "min_distance", "consecutive_distance", "reachability")
@@ -27,14 +28,22 @@ class AIRSpec:
             raise ValueError(f"AIR {self.name}: a fixed base needs a position")
 
 
+def facing_yaw(position, centre) -> float:
+    """The yaw [rad] that turns a base at `position` (x, y, ...) towards `centre` (x, y): the arm's zero
+    pose leans along the base's +x, so joint 1's range is then centred on the part."""
+    return math.atan2(centre[1] - position[1], centre[0] - position[0])
+
+
 def identical_airs(
     n: int,
     speed: float = DEFAULT_SPEED,
     transition_time: float = DEFAULT_TRANSITION,
     idle_weight: float = 1.0,
     positions=None,
+    face=None,
 ) -> tuple[AIRSpec, ...]:
-    """n identical AIRs named air1 .. airn; mobile, or fixed at `positions` (one [x, y, z] each)."""
+    """n identical AIRs named air1 .. airn; mobile, or fixed at `positions` (one [x, y, z] each), each
+    turned towards `face` (x, y; yaw 0 without it)."""
     if positions is not None and len(positions) != n:
         raise ValueError(f"{len(positions)} base positions for {n} AIRs")
     return tuple(
@@ -45,6 +54,7 @@ def identical_airs(
             idle_weight=idle_weight,
             mobile=positions is None,
             position=None if positions is None else tuple(float(c) for c in positions[i]),
+            yaw=0.0 if positions is None or face is None else facing_yaw(positions[i], face),
         )
         for i in range(n)
     )

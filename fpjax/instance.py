@@ -104,6 +104,12 @@ class Instance:
         return float(np.median(self.segment_lengths[self.waypoint_mask[:, 1:]]))
 
     @cached_property
+    def centre_xy(self) -> tuple[float, float]:
+        """The mean of every waypoint, in x and y (where fixed bases given no yaw turn to)."""
+        c = self.waypoints[self.waypoint_mask].mean(axis=0)
+        return round(float(c[0]), 9) + 0.0, round(float(c[1]), 9) + 0.0  # + 0.0: no -0.0
+
+    @cached_property
     def index(self) -> dict[str, int]:
         """Tool-path id -> row."""
         return {pid: k for k, pid in enumerate(self.ids)}

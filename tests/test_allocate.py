@@ -168,6 +168,11 @@ def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsy
         f"air2 {mask[1].sum()} of {panel.n_paths}" in text
     )
     data = json.loads(out.read_text())
+    # Each base faces the part's centre (the mean waypoint): its +x axis points there.
+    centre = panel.waypoints[panel.waypoint_mask].mean(axis=0)
+    for air, b in zip(data["airs"], bases):
+        to_centre = (centre[:2] - np.array(b[:2])) / np.linalg.norm(centre[:2] - np.array(b[:2]))
+        assert np.allclose([np.cos(air["base"]["yaw"]), np.sin(air["base"]["yaw"])], to_centre, atol=1e-8)
     held = data["run"]["reach"]["out_of_reach"]
     assert held == {f"air{i + 1}": [panel.ids[k] for k in np.flatnonzero(~mask[i])] for i in range(2)}
     for sol in data["solutions"]:
@@ -225,6 +230,20 @@ def test_bad_airs_file(tmp_path, capsys):
         capsys.readouterr().err
         == f"fpjax: {airs}: airs[0].base.position: a fixed base needs [x, y, z] (the centre of the base's top): null\n"
     )
+
+
+def test_airs_file_bases_without_a_yaw_face_the_part():
+    from fpjax.allocation_file import parse_airs
+
+    airs = [
+        {"base": {"mobile": False, "position": [1.0, 1.0, 0.3]}},
+        {"base": {"mobile": False, "position": [-1.0, 0.0, 0.3], "yaw": 0.5}},
+        {"base": {"mobile": True}},
+    ]
+    got = parse_airs(airs, "airs.json", face=(0.0, 2.0))
+    assert abs(got[0].yaw - np.radians(135.0)) < 1e-12  # from (1, 1) towards (0, 2): up and left
+    assert got[1].yaw == 0.5 and got[2].yaw == 0.0
+    assert parse_airs(airs, "airs.json")[0].yaw == 0.0  # no part to face: yaw 0
 
 
 SPREAD_SCRIPT = """

@@ -9,10 +9,13 @@ from hypothesis import strategies as st
 import fpjax.allocation  # noqa: F401
 from fpjax.allocation.chromosome import (
     Chromosome,
+    _alternate,
+    _reach_order,
     count_mutation,
     decode,
     random_chromosome,
     swap_mutation,
+    sweep_chromosome,
     tcx,
 )
 
@@ -55,6 +58,38 @@ def test_operators_keep_feasibility(shape):
     assert_valid(c2, layer_sizes, n_airs)
     assert_valid(swap_mutation(k4, c1, layer_sizes), layer_sizes, n_airs)
     assert_valid(count_mutation(k5, c2, layer_sizes), layer_sizes, n_airs)
+
+
+@settings(max_examples=10, deadline=None)
+@given(shapes)
+def test_sweep_seeds_are_feasible_with_any_reach(shape):
+    layer_sizes, n_airs, seed = shape
+    n = sum(layer_sizes)
+    rng = np.random.default_rng(seed)
+    centroids = jnp.asarray(rng.normal(size=(n, 3)))
+    reachable = jnp.asarray(rng.random((n_airs, n)) < 0.5)
+    for around in (True, False):
+        chrom = sweep_chromosome(jax.random.key(seed), centroids, layer_sizes, n_airs, jnp.bool_(around), reachable)
+        assert_valid(chrom, layer_sizes, n_airs)
+
+
+def test_strips_go_to_the_airs_that_reach_them():
+    # One layer of four, strip 0 = [0], strip 1 = [1, 2, 3]; AIR 0 reaches 1, 2 and 3, AIR 1 only 0.
+    chrom = Chromosome(jnp.array([0, 1, 2, 3], jnp.int32), jnp.array([[1], [3]], jnp.int32))
+    reach = jnp.array([[False, True, True, True], [True, False, False, False]])
+    got = _reach_order(chrom, (4,), reach)
+    assert np.asarray(got.perm).tolist() == [1, 2, 3, 0] and np.asarray(got.counts).tolist() == [[3], [1]]
+    # Everyone reaches everything: every order scores alike and AIR i keeps strip i.
+    same = _reach_order(chrom, (4,), jnp.ones((2, 4), bool))
+    assert np.asarray(same.perm).tolist() == [0, 1, 2, 3] and np.asarray(same.counts).tolist() == [[1], [3]]
+
+
+def test_every_other_layer_is_swept_backwards_air_by_air():
+    # Layers of 5 and 4; AIR 0 has [0, 1] then [5, 6, 7], AIR 1 has [2, 3, 4] then [8].
+    chrom = Chromosome(jnp.arange(9, dtype=jnp.int32), jnp.array([[2, 3], [3, 1]], jnp.int32))
+    got = _alternate(chrom, (5, 4))
+    assert np.asarray(got.perm).tolist() == [0, 1, 2, 3, 4, 7, 6, 5, 8]
+    assert np.asarray(got.counts).tolist() == [[2, 3], [3, 1]]
 
 
 def test_balanced_counts_are_even():

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from experiments import ablations, case_study_1, case_study_2, case_study_3, igd_convergence
+from experiments import ablations, case_study_1, case_study_2, case_study_3, fixed_bases, igd_convergence
 from experiments.common import fmt
 from experiments.paper_case import write_report
 from fpjax.cli import main
@@ -117,6 +117,9 @@ def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the
         got = measured[ab.stem]
         assert alloc["objectives"] == list(ab.objectives)
         assert len(alloc["airs"]) == (4 if ab.fixed else 2)
+        for air in alloc["airs"] if ab.fixed else []:  # each fixed base turned towards the dome's axis
+            x, y, _ = air["base"]["position"]
+            assert abs(np.cos(air["base"]["yaw"]) * -x + np.sin(air["base"]["yaw"]) * -y - np.hypot(x, y)) < 1e-9
         own = alloc["solutions"][got["solution"]]["objectives"]
         assert got["working_airs"] == sum(1 for seq in alloc["solutions"][got["solution"]]["sequences"] if seq)
         for name in ab.objectives:
@@ -134,6 +137,8 @@ def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the
         fpjax_row = next(line for line in report.splitlines() if line.startswith(row))
         assert fpjax_row.split(" | ")[4:7] == [fmt(n, got[n]) for n in ablations.OBJECTIVES[:3]]
     assert "| 3: makespan only | 1 | " in report and "| paper | 982.0 | 0.050 | - | - |" in report
+    assert "Stage 2 of Comparison 1 is not run by the quick preset" in report
+    assert not (out / ablations.FIXED_PLAN).exists()
 
 
 def test_quick_igd_convergence_falls_from_the_first_generation_to_the_last(tmp_path):
@@ -154,3 +159,23 @@ def test_quick_igd_convergence_falls_from_the_first_generation_to_the_last(tmp_p
     fall = igd_convergence.improvement(curves["mean"])
     assert f"| {curves['mean'][0]:.4f} | {curves['mean'][-1]:.4f} | {fall:.1f} % | 42 % (Fig. 13) |" in report
     assert (out / "igd.png").stat().st_size > 0
+
+
+def test_quick_fixed_bases_two_on_the_floor_miss_tool_paths_four_reach_all(tmp_path):
+    from fpjax.kinematics.reach import reachable_toolpaths
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.parts import open_part
+
+    out = tmp_path / "fb"
+    assert fixed_bases.main(dataclasses.replace(fixed_bases.QUICK, out=str(out))) == 0
+    rows = {r["airs"]: r for r in json.loads((out / "rings.json").read_text())}
+    assert rows[4]["margins"]["reached"] == 80 and rows[2]["margins"]["reached"] < 80
+    # Each best ring, rebuilt and tested directly, reaches what the study says.
+    instance = open_part("dome").instance
+    for n, row in rows.items():
+        best = row["margins"]
+        angles = np.radians(best["turn_deg"]) + 2 * np.pi * np.arange(n) / n
+        tops = [[best["radius"] * np.cos(a), best["radius"] * np.sin(a), best["height"]] for a in angles]
+        assert reachable_toolpaths(instance, load_robot(), tops).any(axis=0).sum() == best["reached"]
+        assert row["no_margins"]["reached"] >= best["reached"]
+    assert f"| 2 | {rows[2]['margins']['reached']} | " in (out / "report.md").read_text()

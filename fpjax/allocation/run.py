@@ -30,7 +30,7 @@ def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operat
     def init(key, i):
         # A quarter each: random with balanced counts, random counts, swept strips, swept sectors.
         rand = random_chromosome(key, sizes, n, i % 4 == 0)
-        swept = sweep_chromosome(key, problem.centroids, sizes, n, i % 4 == 3)
+        swept = sweep_chromosome(key, problem.centroids, sizes, n, i % 4 == 3, problem.reachable)
         return jax.tree.map(lambda a, b: jnp.where(i % 4 >= 2, b, a), rand, swept)
 
     return nsga2.Operators(

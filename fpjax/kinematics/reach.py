@@ -110,11 +110,17 @@ def beyond_every_base(arm: ArmReach, base_z: float, frames, max_pitch: float) ->
 
 
 def reachable_toolpaths(
-    instance, robot: Robot, base_tops, max_pitch_deg: float = 45.0, lift: float | None = None, fraction=REACH_FRACTION
+    instance,
+    robot: Robot,
+    base_tops,
+    max_pitch_deg: float = 45.0,
+    lift: float | None = None,
+    fraction=REACH_FRACTION,
+    margin=JOINT_MARGIN,
 ) -> np.ndarray:
     """[n, N] bool: every waypoint of tool-path k within reach of an arm whose base_top is at
     `base_tops[i]` (x, y, z; any yaw: joint 1 turns the arm): the wrist within `fraction` of the stretch
-    and fold and joints 2, 3 and 5 `JOINT_MARGIN` inside their limits (`joint_reach`)."""
+    and fold and joints 2, 3 and 5 `margin` rad inside their limits (`joint_reach`)."""
     arm = ArmReach.of(robot)
     lift = robot.roller_radius if lift is None else lift
     shoulders = np.asarray(base_tops, np.float64).reshape(-1, 3) + np.array([0.0, 0.0, arm.shoulder[2]])
@@ -123,7 +129,7 @@ def reachable_toolpaths(
         m = int(instance.waypoint_mask[k].sum())
         w, n = instance.waypoints[k, :m], instance.normals[k, :m]
         frames = arc_frames(w, n, laying_directions(w, n), lift)  # once per tool-path, for every base
-        reach = joint_reach(arm, shoulders, frames, np.radians(max_pitch_deg), fraction, JOINT_MARGIN)
+        reach = joint_reach(arm, shoulders, frames, np.radians(max_pitch_deg), fraction, margin)
         out[:, k] = reach.all(axis=1)
     return out
 

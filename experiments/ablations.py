@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.common import UNITS, allocate_once, best_index, fmt, markdown_table, run_fpjax
+from experiments.common import UNITS, allocate_once, best_index, fmt, markdown_table, plan_once, planned_waypoints
 from fpjax.allocation_file import parse_airs
 from fpjax.files import read_json, write_json_atomic
 
@@ -95,13 +95,7 @@ FIXED_PLAN = "c1-fixed-f124.plan.json"  # Stage 2 of Comparison 1's chosen solut
 
 def plan_fixed(run, budget: dict) -> None:
     """`fpjax plan` of Comparison 1's chosen solution (skipped when done from the same settings)."""
-    settings = {**budget, "stage": "plan"}
-    if run.done(FIXED_PLAN, settings, FIXED_PLAN):
-        return
-    alloc = run / f"{ABLATIONS[0].stem}.json"
-    if run_fpjax(["plan", alloc, "-o", run / FIXED_PLAN], run / FIXED_PLAN.replace(".json", ".log")) > 1:
-        raise RuntimeError(f"fpjax plan failed: see {run / FIXED_PLAN.replace('.json', '.log')}")
-    run.finish(FIXED_PLAN, settings)
+    plan_once(run, f"{ABLATIONS[0].stem}.json", FIXED_PLAN, {**budget, "stage": "plan"})
 
 
 def fixed_plan_lines(folder: Path) -> list[str]:
@@ -113,7 +107,7 @@ def fixed_plan_lines(folder: Path) -> list[str]:
         ]
     plan = read_json(folder / FIXED_PLAN)
     rep = plan["report"]
-    planned = {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}
+    planned = planned_waypoints(plan)
     verdict = "every constraint holds" if rep["feasible"] else f"{len(rep['violations'])} violations"
     return [
         f"Stage 2 of Comparison 1's chosen solution (`{FIXED_PLAN}`): {len(plan['steps'])} steps, "

@@ -81,6 +81,24 @@ def allocate_once(run: RunFolder, file: str, settings: dict, args: list, stage: 
     run.finish(stage, settings)
 
 
+def plan_once(run: RunFolder, allocation: str, file: str, settings: dict, stage: str | None = None, steps=None) -> None:
+    """`fpjax plan run/ALLOCATION -o run/FILE [--steps STEPS]` (its output in FILE's .log), unless the
+    stage (FILE by default) is done from the same settings; stops with the log's name when the command
+    fails (exit 1, a plan with unreached waypoints, is a plan: its report says so)."""
+    stage = stage or file
+    if run.done(stage, settings, file):
+        return
+    log = run / file.replace(".json", ".log")
+    if run_fpjax(["plan", run / allocation, "-o", run / file] + (["--steps", steps] if steps else []), log) > 1:
+        raise RuntimeError(f"fpjax plan failed: see {log}")
+    run.finish(stage, settings)
+
+
+def planned_waypoints(plan: dict) -> set[str]:
+    """The waypoints ("ID/m") some AIR executes in a plan."""
+    return {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}
+
+
 def best_index(solutions: list[dict], name: str) -> int:
     pick = max if name == "min_distance" else min
     return pick(range(len(solutions)), key=lambda i: solutions[i]["objectives"][name])

@@ -21,7 +21,8 @@ from experiments.common import (
     markdown_table,
     one_air_time,
     pareto_figure,
-    run_fpjax,
+    plan_once,
+    planned_waypoints,
     study_folder,
 )
 from fpjax.files import read_json
@@ -75,11 +76,7 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     allocate_once(run, "allocation.json", stage1, args, stage="allocation")
     if warming is not None:
         warming.join()
-    if not planned:
-        args = ["plan", run / "allocation.json", "-o", run / "plan.json"]
-        if run_fpjax(args + (["--steps", config.plan_steps] if config.plan_steps else []), run / "plan.log") > 1:
-            raise RuntimeError(f"fpjax plan failed: see {run / 'plan.log'}")  # 1: planned, some waypoint unreached
-        run.finish("plan", stage2)
+    plan_once(run, "allocation.json", "plan.json", stage2, stage="plan", steps=config.plan_steps)
     write_report(run.path, paper, command_line(config.module, config.mode))
     print(f"wrote {run / 'report.md'}")
     return 0 if read_json(run / "plan.json")["report"]["feasible"] else 1
@@ -132,7 +129,7 @@ def write_report(folder: Path, paper: PaperTable, command: str) -> str:
     single = one_air_time(alloc, k)
     rep = plan["report"]
     steps = len(plan["steps"])
-    planned = {p["waypoint"] for s in plan["steps"] for p in s["poses"] if p.get("waypoint")}
+    planned = planned_waypoints(plan)
     total = int(part.build()[0].waypoint_mask.sum())
     lines = [
         f"# {part.paper_case}: the {alloc['instance']}, {n} mobile AIRs ({paper.section} of the paper)",

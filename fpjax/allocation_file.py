@@ -70,7 +70,7 @@ def parse_airs(data: Any, file: str, where: str = "airs", face=None) -> tuple[AI
             position = tuple(float(c) for c in pos)
         elif "position" in base:
             raise InputError(file, f"{at}.base.position", "a mobile base has no fixed position", base["position"])
-        yaw = base.get("yaw", 0.0 if position is None or face is None else facing_yaw(position, face))
+        yaw = base.get("yaw", facing_yaw(position, face))
         if isinstance(yaw, bool) or not isinstance(yaw, (int, float)) or not np.isfinite(yaw):
             raise InputError(file, f"{at}.base.yaw", "expected a number (radians)", yaw)
         name = item.get("name", f"air{i + 1}")

@@ -29,8 +29,11 @@ class AIRSpec:
 
 
 def facing_yaw(position, centre) -> float:
-    """The yaw [rad] that turns a base at `position` (x, y, ...) towards `centre` (x, y): the arm's zero
-    pose leans along the base's +x, so joint 1's range is then centred on the part."""
+    """The yaw [rad] of a fixed base given none: turned from `position` (x, y, ...) towards `centre`
+    (x, y; the arm's zero pose leans along the base's +x, so joint 1's range is then centred on the
+    part); 0 for a mobile base (no position) or without a centre."""
+    if position is None or centre is None:
+        return 0.0
     return math.atan2(centre[1] - position[1], centre[0] - position[0])
 
 
@@ -54,7 +57,7 @@ def identical_airs(
             idle_weight=idle_weight,
             mobile=positions is None,
             position=None if positions is None else tuple(float(c) for c in positions[i]),
-            yaw=0.0 if positions is None or face is None else facing_yaw(positions[i], face),
+            yaw=facing_yaw(None if positions is None else positions[i], face),
         )
         for i in range(n)
     )

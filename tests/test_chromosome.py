@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 import fpjax.allocation  # noqa: F401
 from fpjax.allocation.chromosome import (
     Chromosome,
-    _alternate,
-    _reach_order,
+    _reach_owner,
+    _regroup,
     count_mutation,
     decode,
     random_chromosome,
@@ -77,17 +77,17 @@ def test_strips_go_to_the_airs_that_reach_them():
     # One layer of four, strip 0 = [0], strip 1 = [1, 2, 3]; AIR 0 reaches 1, 2 and 3, AIR 1 only 0.
     chrom = Chromosome(jnp.array([0, 1, 2, 3], jnp.int32), jnp.array([[1], [3]], jnp.int32))
     reach = jnp.array([[False, True, True, True], [True, False, False, False]])
-    got = _reach_order(chrom, (4,), reach)
+    got = _regroup(chrom, (4,), _reach_owner(chrom, (4,), reach), alternate=False)
     assert np.asarray(got.perm).tolist() == [1, 2, 3, 0] and np.asarray(got.counts).tolist() == [[3], [1]]
     # Everyone reaches everything: every order scores alike and AIR i keeps strip i.
-    same = _reach_order(chrom, (4,), jnp.ones((2, 4), bool))
+    same = _regroup(chrom, (4,), _reach_owner(chrom, (4,), jnp.ones((2, 4), bool)), alternate=False)
     assert np.asarray(same.perm).tolist() == [0, 1, 2, 3] and np.asarray(same.counts).tolist() == [[1], [3]]
 
 
 def test_every_other_layer_is_swept_backwards_air_by_air():
     # Layers of 5 and 4; AIR 0 has [0, 1] then [5, 6, 7], AIR 1 has [2, 3, 4] then [8].
     chrom = Chromosome(jnp.arange(9, dtype=jnp.int32), jnp.array([[2, 3], [3, 1]], jnp.int32))
-    got = _alternate(chrom, (5, 4))
+    got = _regroup(chrom, (5, 4), jnp.arange(2), alternate=True)
     assert np.asarray(got.perm).tolist() == [0, 1, 2, 3, 4, 7, 6, 5, 8]
     assert np.asarray(got.counts).tolist() == [[2, 3], [3, 1]]
 

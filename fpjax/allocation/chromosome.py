@@ -87,8 +87,8 @@ def sweep_chromosome(
     """A spatially ordered seed: each layer sorted along a random horizontal direction (or, when
     `around`, by azimuth about the part's centre from a random angle), counts balanced. Each AIR then
     gets a strip (or a sector) of every layer and sweeps it, as people plan by hand: forwards in odd
-    layers, backwards in even ones (`_alternate`). With `reachable` [n, N] (fixed bases), the strips go
-    to the AIRs that can lay most of them (`_reach_order`); when every AIR can lay everything, AIR i
+    layers, backwards in even ones (`_regroup`). With `reachable` [n, N] (fixed bases), the strips go
+    to the AIRs that can lay most of them (`_reach_owner`); when every AIR can lay everything, AIR i
     keeps strip i."""
     k_dir, k_bal = jax.random.split(key)
     angle = jax.random.uniform(k_dir, (), minval=0.0, maxval=2 * jnp.pi)
@@ -101,43 +101,41 @@ def sweep_chromosome(
     perm = jnp.argsort(layer + unit).astype(jnp.int32)  # tool-paths are numbered layer by layer
     columns = [_balanced(jax.random.fold_in(k_bal, z), size, n_airs) for z, size in enumerate(layer_sizes)]
     chrom = Chromosome(perm, jnp.stack(columns, axis=1))
-    chrom = chrom if reachable is None else _reach_order(chrom, layer_sizes, reachable)
-    return _alternate(chrom, layer_sizes)
+    owner = jnp.arange(n_airs) if reachable is None else _reach_owner(chrom, layer_sizes, reachable)
+    return _regroup(chrom, layer_sizes, owner, alternate=True)
 
 
-def _alternate(chrom: Chromosome, layer_sizes: tuple[int, ...]) -> Chromosome:
-    """Each AIR's chunk of every second layer (the second, fourth, ...) reversed: a boustrophedon. An AIR
-    that finishes its strip of one layer starts the next where it stands, not at the strip's other end,
-    beside the neighbour still finishing its own strip of that layer."""
+def _regroup(chrom: Chromosome, layer_sizes: tuple[int, ...], owner: jax.Array, alternate: bool) -> Chromosome:
+    """`chrom` with strip j (AIR j's chunk of every layer) handed, whole and in order, to AIR owner[j];
+    with `alternate`, every second layer's strips (the second, fourth, ...) reversed: a boustrophedon.
+    An AIR that finishes its strip of one layer then starts the next where it stands, not at the strip's
+    other end, beside the neighbour still finishing its own strip of that layer."""
+    n, size = chrom.counts.shape[0], chrom.perm.shape[0]
     strip = air_of_position(chrom.counts, layer_sizes)
     layer = jnp.asarray(layer_of_position(layer_sizes))
-    position = jnp.arange(layer.shape[0])
-    within = jnp.where(layer % 2 == 1, layer.shape[0] - 1 - position, position)  # in [0, N)
-    key = (layer * chrom.counts.shape[0] + strip) * layer.shape[0] + within
-    return Chromosome(chrom.perm[jnp.argsort(key)].astype(jnp.int32), chrom.counts)
+    position = jnp.arange(size)
+    within = jnp.where(alternate & (layer % 2 == 1), size - 1 - position, position)  # in [0, N)
+    perm = chrom.perm[jnp.argsort((layer * n + owner[strip]) * size + within)]
+    counts = jnp.zeros_like(chrom.counts).at[owner].set(chrom.counts)
+    return Chromosome(perm.astype(jnp.int32), counts)
 
 
 # Above this many AIRs the strips are not matched to the AIRs' reach (n! orders to score).
 MAX_REACH_ORDER_AIRS = 7
 
 
-def _reach_order(chrom: Chromosome, layer_sizes: tuple[int, ...], reachable: jax.Array) -> Chromosome:
-    """`chrom` with its strips handed to the AIRs: strip j (AIR j's chunk of every layer) goes to AIR
-    owner[j], the order of AIRs that can lay the most of their strips' tool-paths (every order scored;
-    the first best one, so the identity when all score alike). Strips stay whole and in sweep order."""
+def _reach_owner(chrom: Chromosome, layer_sizes: tuple[int, ...], reachable: jax.Array) -> jax.Array:
+    """[n]: the AIR each strip of `chrom` goes to, the order of AIRs that can lay the most of their
+    strips' tool-paths (every order scored; the first best one, so the identity when all score alike,
+    and beyond MAX_REACH_ORDER_AIRS)."""
     n = chrom.counts.shape[0]
     if n > MAX_REACH_ORDER_AIRS:
-        return chrom
+        return jnp.arange(n)
     orders = jnp.asarray(list(itertools.permutations(range(n))), jnp.int32)  # [n!, n]: owner of strip j
     strip = air_of_position(chrom.counts, layer_sizes)  # [N] strip of each position
     layable = reachable[:, chrom.perm].astype(jnp.int32)  # [n, N]: AIR i may lay the tool-path at a position
     per_strip = jax.ops.segment_sum(layable.T, strip, num_segments=n)  # [strip j, AIR i]
-    owner = orders[jnp.argmax(jnp.sum(per_strip[jnp.arange(n), orders], axis=1))]
-    layer = jnp.asarray(layer_of_position(layer_sizes))
-    position = jnp.arange(layer.shape[0])
-    new_perm = chrom.perm[jnp.argsort((layer * n + owner[strip]) * layer.shape[0] + position)]
-    counts = jnp.zeros_like(chrom.counts).at[owner].set(chrom.counts)
-    return Chromosome(new_perm.astype(jnp.int32), counts)
+    return orders[jnp.argmax(jnp.sum(per_strip[jnp.arange(n), orders], axis=1))]
 
 
 def _tcx_layer(key, genes1, counts1, genes2, offset):

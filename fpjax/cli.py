@@ -65,12 +65,13 @@ def cmd_export(args) -> int:
     from fpjax.parts import open_part
 
     part = open_part(args.part)
-    save_instance(part.instance, args.output)
-    print(f"wrote {args.output} ({part.instance.n_paths} tool-paths)")
-    if args.mesh:
-        suffix = Path(args.mesh).suffix.lstrip(".").lower() or "stl"
-        write_bytes_atomic(args.mesh, part.mesh.export(file_type=suffix))
-        print(f"wrote {args.mesh} ({len(part.mesh.faces)} triangles)")
+    mesh = None if args.no_mesh else args.mesh or str(Path(args.output).with_suffix(".stl"))
+    if mesh:  # first the mesh, then the file that names it
+        suffix = Path(mesh).suffix.lstrip(".").lower() or "stl"
+        write_bytes_atomic(mesh, part.mesh.export(file_type=suffix))
+        print(f"wrote {mesh} ({len(part.mesh.faces)} triangles)")
+    save_instance(part.instance, args.output, mesh=mesh)
+    print(f"wrote {args.output} ({part.instance.n_paths} tool-paths{', naming its mesh' if mesh else ''})")
     return 0
 
 
@@ -84,7 +85,7 @@ def cmd_toolpaths(args) -> int:
     instance = toolpaths_from_mesh(
         mesh, args.angles, tow_width=args.tow_width, spacing=args.spacing, name=name, source=args.mesh
     )
-    save_instance(instance, args.output)
+    save_instance(instance, args.output, mesh=args.mesh)  # the file names its mesh: Stage 2 models the part by it
     print(describe_part(Part(instance, mesh, None), DEFAULT_SPEED, None))
     print(f"wrote {args.output}")
     return 0
@@ -109,7 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
     export = sub.add_parser("export", help="write a built-in part as an instance file (and its mesh)")
     export.add_argument("part", choices=["dome", "curved"])
     export.add_argument("-o", "--output", required=True, help="instance file to write (JSON)")
-    export.add_argument("--mesh", help="also write the part's mesh (STL, OBJ, PLY by extension)")
+    where = export.add_mutually_exclusive_group()
+    where.add_argument(
+        "--mesh", help="the part's mesh file to write (STL, OBJ, PLY by extension; default: OUTPUT with .stl)"
+    )
+    where.add_argument(
+        "--no-mesh", action="store_true", help="write no mesh (Stage 2 then models the part by its tow bands)"
+    )
     export.set_defaults(run=cmd_export)
 
     tp = sub.add_parser("toolpaths", help="tool-paths from a mesh: one layer per ply angle")

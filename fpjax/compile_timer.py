@@ -1,6 +1,7 @@
 """Seconds JAX spends tracing and compiling, from its own monitoring events (so cached calls count 0),
 per thread: what another thread compiles meanwhile (experiments warm Stage 2 up while Stage 1 runs) is
-not counted."""
+not counted. A program read from the persistent compilation cache counts as a compile (it was not reused
+in memory), its reading time as its seconds."""
 
 from __future__ import annotations
 
@@ -10,21 +11,23 @@ from collections import defaultdict
 import jax
 
 _BACKEND = "/jax/core/compile/backend_compile_duration"
+_RETRIEVAL = "/jax/compilation_cache/cache_retrieval_time_sec"  # a persistent-cache hit
 _totals = defaultdict(lambda: {"seconds": 0.0, "compiles": 0})  # thread id -> totals
 
 
 def _listener(event: str, duration: float, **_) -> None:
-    if event.startswith("/jax/core/compile/"):
+    if event.startswith("/jax/core/compile/") or event == _RETRIEVAL:
         totals = _totals[threading.get_ident()]
         totals["seconds"] += duration
-        totals["compiles"] += event == _BACKEND
+        totals["compiles"] += event in (_BACKEND, _RETRIEVAL)
 
 
 jax.monitoring.register_event_duration_secs_listener(_listener)
 
 
 class CompileTimer:
-    """`with CompileTimer() as t: ...` then t.seconds (tracing + compiling) and t.compiles (XLA compiles)."""
+    """`with CompileTimer() as t: ...` then t.seconds (tracing + compiling) and t.compiles (XLA compiles and
+    persistent-cache reads)."""
 
     def __enter__(self):
         self._totals = _totals[threading.get_ident()]

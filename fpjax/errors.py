@@ -40,6 +40,7 @@ class InputError(ValueError):
         self.key = key
         self.problem = problem
         self.value = None if value is _NO_VALUE else value
+        self._value = value
         line = self.file
         if key:
             line += f": {key}"
@@ -47,3 +48,7 @@ class InputError(ValueError):
         if value is not _NO_VALUE:
             line += f": {show_value(value)}"
         super().__init__(line)
+
+    def renamed(self, key: str | None) -> InputError:
+        """The same error at another key path (a reader's parts used inside another file's layout)."""
+        return InputError(self.file, key, self.problem, self._value)

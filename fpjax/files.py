@@ -52,6 +52,44 @@ def check_keys(obj: Any, file: str, where: str, required: Iterable[str], optiona
     return obj
 
 
+def is_number(value: Any) -> bool:
+    """A JSON number: int or float, not bool (True is an int in Python, not a number in a file)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def number(value: Any, file: str, where: str, minimum: float | None = None, positive: bool = False) -> float:
+    """A finite number (at least `minimum`; above 0 when `positive`), else an InputError naming it."""
+    if not is_number(value) or not math.isfinite(value):
+        raise InputError(file, where, "expected a finite number", value)
+    if positive and not value > 0:
+        raise InputError(file, where, "must be a positive number", value)
+    if minimum is not None and value < minimum:
+        raise InputError(file, where, f"must be a number >= {minimum:g}", value)
+    return float(value)
+
+
+def numbers(value: Any, count: int, file: str, where: str) -> list[float]:
+    """A list of exactly `count` finite numbers."""
+    if not (isinstance(value, list) and len(value) == count and all(is_number(v) and math.isfinite(v) for v in value)):
+        raise InputError(file, where, f"expected {count} finite numbers", value)
+    return [float(v) for v in value]
+
+
+def integer(value: Any, file: str, where: str, lo: int = 0, hi: int | None = None) -> int:
+    """A whole number in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo or (hi is not None and value > hi):
+        span = f"{lo} .. {hi}" if hi is not None else f">= {lo}"
+        raise InputError(file, where, f"expected a whole number {span}", value)
+    return value
+
+
+def text(value: Any, file: str, where: str) -> str:
+    """A non-empty string."""
+    if not isinstance(value, str) or not value:
+        raise InputError(file, where, "expected a non-empty string", value)
+    return value
+
+
 def _is_flat(value: Any) -> bool:
     return isinstance(value, list) and all(not isinstance(v, (list, dict)) for v in value)
 

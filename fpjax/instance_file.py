@@ -13,7 +13,7 @@ from fpjax.files import check_keys, read_json, write_json_atomic
 from fpjax.instance import Instance, ToolPath, build_instance
 
 FORMAT = "fpjax-instance/1"
-_TOP_KEYS = ("name", "tow_width", "time_step", "environment")
+_TOP_KEYS = ("name", "tow_width", "time_step", "environment", "mesh")
 _TOOLPATH_KEYS = ("normals", "prerequisites", "tow_width")
 
 
@@ -121,14 +121,54 @@ def _fill_normals(layers: list[list[ToolPath]], mesh) -> list[list[ToolPath]]:
     return out
 
 
+def mesh_path(data: Any, file: str) -> Path | None:
+    """The mesh file an instance file names (its `mesh` key, relative to the file's folder), or None."""
+    if not isinstance(data, dict) or "mesh" not in data:
+        return None
+    name = data["mesh"]
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(file, "mesh", "expected the path of a mesh file (relative to this file)", name)
+    path = Path(name)
+    return path if path.is_absolute() else Path(file).parent / path
+
+
+def read_mesh(data: Any, file: str):
+    """The trimesh.Trimesh an instance file names, or None; a missing or unreadable one is an InputError
+    naming the instance file and its `mesh` key."""
+    path = mesh_path(data, file)
+    if path is None:
+        return None
+    from fpjax.toolpaths import load_mesh  # trimesh only when a mesh is used
+
+    if not path.is_file():
+        raise InputError(file, "mesh", f"no such file ({path})", data["mesh"])
+    try:
+        return load_mesh(str(path))
+    except InputError as err:
+        raise InputError(file, "mesh", f"{path}: {err.problem}", data["mesh"]) from None
+
+
+def load_instance_and_mesh(path: str | os.PathLike):
+    """(Instance, its mesh or None) from an `fpjax-instance/1` file; normals the file leaves out come
+    from the mesh."""
+    data = read_json(path)
+    mesh = read_mesh(data, str(path))
+    return parse_instance(data, str(path), mesh=mesh), mesh
+
+
 def load_instance(path: str | os.PathLike, mesh=None) -> Instance:
-    """Read an `fpjax-instance/1` file. Every bad value raises one InputError line naming file and key."""
-    return parse_instance(read_json(path), str(path), mesh=mesh)
+    """Read an `fpjax-instance/1` file. Every bad value raises one InputError line naming file and key.
+    Normals the file leaves out come from `mesh`, else from the mesh the file names."""
+    data = read_json(path)
+    if mesh is None:
+        mesh = read_mesh(data, str(path))
+    return parse_instance(data, str(path), mesh=mesh)
 
 
-def instance_to_json(instance: Instance, write_prerequisites: bool | None = None) -> dict:
+def instance_to_json(instance: Instance, write_prerequisites: bool | None = None, mesh: str | None = None) -> dict:
     """The file's content. Prerequisites are written when they came from the input (or when asked):
-    computed ones are left out so that an edited part gets them recomputed."""
+    computed ones are left out so that an edited part gets them recomputed. `mesh`: the part's mesh file,
+    as the file records it (relative to the file's folder)."""
     if write_prerequisites is None:
         write_prerequisites = instance.prerequisites_given
     layers = []
@@ -146,6 +186,8 @@ def instance_to_json(instance: Instance, write_prerequisites: bool | None = None
             rows.append(row)
         layers.append({"toolpaths": rows})
     out: dict[str, Any] = {"format": FORMAT, "name": instance.name, "tow_width": instance.tow_width}
+    if mesh is not None:
+        out["mesh"] = mesh
     if instance.time_step is not None:
         out["time_step"] = instance.time_step
     out["layers"] = layers
@@ -154,6 +196,11 @@ def instance_to_json(instance: Instance, write_prerequisites: bool | None = None
     return out
 
 
-def save_instance(instance: Instance, path: str | os.PathLike, write_prerequisites: bool | None = None) -> None:
-    """Write an `fpjax-instance/1` file atomically (a crash leaves the old file or the new one)."""
-    write_json_atomic(path, instance_to_json(instance, write_prerequisites))
+def save_instance(
+    instance: Instance, path: str | os.PathLike, write_prerequisites: bool | None = None, mesh=None
+) -> None:
+    """Write an `fpjax-instance/1` file atomically (a crash leaves the old file or the new one). `mesh`:
+    the path of the part's mesh file (as given, or relative to the working folder): the file names it
+    relative to its own folder."""
+    ref = None if mesh is None else os.path.relpath(Path(mesh).resolve(), Path(path).resolve().parent)
+    write_json_atomic(path, instance_to_json(instance, write_prerequisites, ref))

@@ -8,14 +8,14 @@ from functools import cache
 import trimesh
 
 from fpjax.instance import Instance
-from fpjax.instance_file import load_instance
+from fpjax.instance_file import load_instance_and_mesh
 from fpjax.surfaces import PAPER_PARTS, PaperPart
 
 
 @dataclass(frozen=True)
 class Part:
     instance: Instance
-    mesh: trimesh.Trimesh | None  # the built-ins have one; an instance file has none
+    mesh: trimesh.Trimesh | None  # the built-ins have one; an instance file has the one it names, if any
     paper: PaperPart | None  # the paper's numbers for a built-in part
 
     @property
@@ -31,7 +31,9 @@ def _builtin(name: str) -> Part:
 
 
 def open_part(spec: str) -> Part:
-    """`dome` or `curved` for a built-in part, anything else is the path of an instance file."""
+    """`dome` or `curved` for a built-in part, anything else is the path of an instance file (with the
+    mesh it names, if it names one)."""
     if spec in PAPER_PARTS:
         return _builtin(spec)
-    return Part(load_instance(spec), None, None)
+    instance, mesh = load_instance_and_mesh(spec)
+    return Part(instance, mesh, None)

@@ -71,7 +71,20 @@ def report_lines(report: dict, limit: int | None = 20) -> list[str]:
             lines.append(f"  ... and {len(bad) - limit} more (--all lists them)")
     for u in report.get("unreached", []):
         lines.append(f"unreached: AIR {u['air']} tool-path {u['toolpath']} waypoint {u['waypoint']} (step {u['step']})")
-    lines.append("feasible: every constraint holds" if report["feasible"] else "NOT feasible")
+    checked = report.get("checked", {})
+    if checked.get("part_model") == "tow bands":
+        lines.append(
+            "part model: the tool-paths' tow bands (the part names no mesh: its edges, thickness and unlaid areas are not checked)"
+        )
+    if checked.get("complete") is False:
+        done = checked["active_poses"]
+        lines.append(f"partial plan: {checked['steps']} steps, {done} of the {checked['waypoints_due']} waypoints")
+    if not report["feasible"]:
+        lines.append("NOT feasible")
+    elif checked.get("complete") is False:
+        lines.append("feasible so far: every constraint holds on the steps planned (not a whole plan)")
+    else:
+        lines.append("feasible: every constraint holds")
     return lines
 
 
@@ -114,7 +127,7 @@ def cmd_plan(args) -> int:
         result, planner, alloc["airs"], str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}"
     )
     t1 = time.perf_counter()
-    report = validate_plan(plan, part)
+    report = validate_plan(plan, part, args.output)
     report["unreached"] = [dict(f) for f in result.failures]
     report["feasible"] = report["feasible"] and not report["unreached"]
     plan.report = report  # no timings in the file: the same seed writes the same file
@@ -139,7 +152,7 @@ def cmd_validate(args) -> int:
 
     plan = load_plan(args.plan)
     part = open_named_part(plan.instance, plan.instance_file, args.plan, args.instance)
-    report = validate_plan(plan, part)
+    report = validate_plan(plan, part, args.plan)
     print(f"{args.plan}: {len(plan.times)} steps, {len(plan.airs)} AIRs")
     print("\n".join(report_lines(report, None if args.all else 20)))
     return 0 if report["feasible"] else 1

@@ -1,4 +1,4 @@
-"""`fpjax-plan/1` files (FORMATS.md): Stage 2's poses per step, self-contained, with the validator's report."""
+"""`fpjax-plan/2` files (FORMATS.md): Stage 2's poses per step, self-contained, with the validator's report."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ import numpy as np
 from fpjax.allocation_file import air_to_json, parse_airs
 from fpjax.config import AIRSpec
 from fpjax.errors import InputError, key_path
-from fpjax.files import check_keys, read_json, write_json_atomic
+from fpjax.files import check_keys, integer, number, numbers, read_json, text, write_json_atomic
 from fpjax.instance_file import check_format
 from fpjax.kinematics.robots import Robot, robot_from_urdf
 from fpjax.kinematics.sphere_file import parse_spheres, spheres_to_dict
 
-FORMAT = "fpjax-plan/1"
+FORMAT = "fpjax-plan/2"
 
 
 @dataclass
@@ -27,6 +27,7 @@ class PlanData:
     instance_file: str | None
     allocation: str
     airs: tuple[AIRSpec, ...]
+    sequences: list[list[str]]  # per AIR, the tool-path ids it lays in order (the allocation's solution)
     robot: Robot
     deformation: tuple[float, float]
     base_z: np.ndarray  # [n]
@@ -67,7 +68,9 @@ def plan_to_json(plan: PlanData) -> dict:
     out: dict[str, Any] = {"format": FORMAT, "instance": plan.instance}
     if plan.instance_file:
         out["instance_file"] = plan.instance_file
-    out.update({"allocation": plan.allocation, "airs": [air_to_json(a) for a in plan.airs], "robots": robots})
+    out.update({"allocation": plan.allocation, "airs": [air_to_json(a) for a in plan.airs]})
+    out["sequences"] = [list(seq) for seq in plan.sequences]
+    out["robots"] = robots
     out["steps"] = steps
     if plan.report is not None:
         out["report"] = plan.report
@@ -78,41 +81,75 @@ def save_plan(plan: PlanData, path: str | os.PathLike) -> None:
     write_json_atomic(path, plan_to_json(plan))
 
 
-def _floats(value: Any, n: int, file: str, where: str) -> np.ndarray:
+def _robot(robots: Any, n: int, file: str) -> tuple[Robot, tuple[float, float], np.ndarray]:
+    """The one robot model every AIR uses, its roller's deformation range and each AIR's base height."""
+    if not isinstance(robots, list) or len(robots) != n:
+        raise InputError(file, "robots", f"expected one entry per AIR ({n})", robots)
+    keys = ("air", "name", "urdf", "base_z", "roller", "spheres", "joint_names")
+    for r, entry in enumerate(robots):
+        at = key_path("robots", r)
+        check_keys(entry, file, at, keys, ("self_collision_ignore",))
+        integer(entry["air"], file, f"{at}.air", r, r)
+        text(entry["name"], file, f"{at}.name")
+        text(entry["urdf"], file, f"{at}.urdf")
+        number(entry["base_z"], file, f"{at}.base_z")
+        for key in ("urdf", "roller", "spheres", "self_collision_ignore", "joint_names"):
+            if entry.get(key) != robots[0].get(key):
+                raise InputError(file, f"{at}.{key}", "every AIR must use the same robot model (for now)")
+    first = robots[0]
+    table = {"collision_spheres": first["spheres"], "self_collision_ignore": first.get("self_collision_ignore", {})}
     try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise InputError(file, where, f"expected {n} finite numbers", value)
-    return arr
+        model = parse_spheres(table, file)
+    except InputError as err:  # name the plan's own keys
+        key = (err.key or "").replace("collision_spheres", "robots[0].spheres", 1)
+        raise err.renamed(key.replace("self_collision_ignore", "robots[0].self_collision_ignore", 1)) from None
+    robot = robot_from_urdf(first["urdf"], model, f"{file}: robots[0].urdf", f"{file}: robots[0].spheres")
+    if first["joint_names"] != list(robot.joint_names):
+        raise InputError(
+            file, "robots[0].joint_names", f"expected the URDF's {list(robot.joint_names)}", first["joint_names"]
+        )
+    roller = check_keys(first["roller"], file, "robots[0].roller", ("radius", "deformation"))
+    if number(roller["radius"], file, "robots[0].roller.radius") != robot.roller_radius:
+        raise InputError(
+            file,
+            "robots[0].roller.radius",
+            f"differs from the URDF's roller ({robot.roller_radius:g})",
+            roller["radius"],
+        )
+    lo, hi = numbers(roller["deformation"], 2, file, "robots[0].roller.deformation")
+    if not 0 <= lo <= hi < robot.roller_radius:
+        raise InputError(
+            file,
+            "robots[0].roller.deformation",
+            "expected 0 <= min <= max < the roller's radius",
+            roller["deformation"],
+        )
+    return robot, (lo, hi), np.array([float(e["base_z"]) for e in robots])
 
 
 def parse_plan(data: Any, file: str) -> PlanData:
+    """A PlanData from parsed JSON; every bad value raises one InputError naming the file and key. The
+    waypoint labels and sequences are checked against the part by the validator (it has the part)."""
     check_keys(
-        data, file, "", ("format", "instance", "allocation", "airs", "robots", "steps"), ("instance_file", "report")
+        data,
+        file,
+        "",
+        ("format", "instance", "allocation", "airs", "sequences", "robots", "steps"),
+        ("instance_file", "report"),
     )
     check_format(data, file, FORMAT)
+    for key in ("instance", "allocation") + (("instance_file",) if "instance_file" in data else ()):
+        text(data[key], file, key)
     airs = parse_airs(data["airs"], file)
-    robots = data["robots"]
-    if not isinstance(robots, list) or len(robots) != len(airs):
-        raise InputError(file, "robots", f"expected one entry per AIR ({len(airs)})", robots)
-    keys = ("air", "name", "urdf", "base_z", "roller", "spheres", "joint_names")
-    for r, entry in enumerate(robots):
-        check_keys(entry, file, key_path("robots", r), keys, ("self_collision_ignore",))
-        if entry["urdf"] != robots[0]["urdf"] or entry["spheres"] != robots[0]["spheres"]:
-            raise InputError(file, key_path("robots", r), "every AIR must use the same robot model (for now)")
-    first = robots[0]
-    model = parse_spheres(
-        {"collision_spheres": first["spheres"], "self_collision_ignore": first.get("self_collision_ignore", {})},
-        file,
-    )
-    robot = robot_from_urdf(first["urdf"], model, f"{file}: robots[0].urdf", file)
-    if list(first["joint_names"]) != list(robot.joint_names):
-        raise InputError(file, "robots[0].joint_names", f"expected {list(robot.joint_names)}", first["joint_names"])
-    deformation = tuple(_floats(first["roller"].get("deformation"), 2, file, "robots[0].roller.deformation"))
-    base_z = np.array([float(e["base_z"]) for e in robots])
-    n, dof = len(airs), len(robot.joint_names)
+    n = len(airs)
+    sequences = data["sequences"]
+    if not isinstance(sequences, list) or len(sequences) != n:
+        raise InputError(file, "sequences", f"expected one list of tool-path ids per AIR ({n})", sequences)
+    for i, seq in enumerate(sequences):
+        if not isinstance(seq, list) or not all(isinstance(pid, str) for pid in seq):
+            raise InputError(file, key_path("sequences", i), "expected a list of tool-path ids", seq)
+    robot, deformation, base_z = _robot(data["robots"], n, file)
+    dof = len(robot.joint_names)
     steps = data["steps"]
     if not isinstance(steps, list):
         raise InputError(file, "steps", "expected a list", steps)
@@ -122,22 +159,28 @@ def parse_plan(data: Any, file: str) -> PlanData:
     for t, step in enumerate(steps):
         at = key_path("steps", t)
         check_keys(step, file, at, ("time", "active", "poses"))
-        times[t] = float(step["time"])
+        times[t] = number(step["time"], file, f"{at}.time")
         if not isinstance(step["poses"], list) or len(step["poses"]) != n:
             raise InputError(file, f"{at}.poses", f"expected {n} poses", step["poses"])
         row = []
         for i, pose in enumerate(step["poses"]):
             where = f"{at}.poses[{i}]"
             check_keys(pose, file, where, ("base", "joints", "waypoint"))
-            bases[t, i] = _floats(pose["base"], 3, file, f"{where}.base")
-            joints[t, i] = _floats(pose["joints"], dof, file, f"{where}.joints")
-            row.append(pose["waypoint"])
+            bases[t, i] = numbers(pose["base"], 3, file, f"{where}.base")
+            joints[t, i] = numbers(pose["joints"], dof, file, f"{where}.joints")
+            label = pose["waypoint"]
+            if label is not None and not (isinstance(label, str) and "/" in label):
+                raise InputError(file, f"{where}.waypoint", "expected null or a waypoint 'ID/m'", label)
+            row.append(label)
+        if step["active"] != [i for i in range(n) if row[i] is not None]:
+            raise InputError(file, f"{at}.active", "expected the AIRs whose pose names a waypoint", step["active"])
         waypoints.append(row)
     return PlanData(
         data["instance"],
         data.get("instance_file"),
         data["allocation"],
         airs,
+        [list(seq) for seq in sequences],
         robot,
         deformation,
         base_z,

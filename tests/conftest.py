@@ -1,8 +1,26 @@
-"""Shared fixtures: the built-in parts are built once per test session."""
+"""Shared fixtures: the built-in parts are built once per test session, and so is the dome patch's plan
+that the planner's and the validator's tests read. Compiled functions are kept on disk for the session
+(JAX's persistent compilation cache in a temporary folder, shared with the commands the tests start as
+subprocesses through FPJAX_COMPILATION_CACHE): a kernel compiled by one test is read back by the next."""
 
+import dataclasses
+import os
+
+import jax
+import numpy as np
 import pytest
 
 from fpjax.surfaces import curved_surface, dome
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compilation_cache(tmp_path_factory):
+    folder = str(tmp_path_factory.mktemp("jax-cache"))
+    before = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", folder)
+    os.environ["FPJAX_COMPILATION_CACHE"] = folder
+    yield folder
+    jax.config.update("jax_compilation_cache_dir", before)
 
 
 @pytest.fixture(scope="session")
@@ -13,3 +31,41 @@ def dome_part():
 @pytest.fixture(scope="session")
 def curved_part():
     return curved_surface()
+
+
+@pytest.fixture(scope="session")
+def patch_plan(dome_part):
+    """The dome patch (tests/instances.py) planned with two mobile AIRs, the second 0.4 s later to start
+    (its transition 20.12 s): the steps alternate between the AIRs, and the second one holds a start pose
+    at step 0. Returns (part, planner, airs, result, plan) with plan the PlanData the validator reads."""
+    import fpjax.kinematics  # noqa: F401  (float64)
+    from fpjax.config import identical_airs
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.parts import Part
+    from fpjax.planning.planner import Planner, plan_data
+    from tests.instances import PATCH_SEQUENCES, patch_instance
+
+    inst = patch_instance(dome_part)
+    part = Part(inst, dome_part[1], None)
+    planner = Planner(inst, part.mesh, load_robot())
+    first, second = identical_airs(2, transition_time=19.72)
+    airs = (first, dataclasses.replace(second, transition_time=20.12))
+    result = planner.plan(airs, PATCH_SEQUENCES)
+    return part, planner, airs, result, plan_data(result, planner, airs, "dome-patch", None, "patch.alloc.json#0")
+
+
+FIXED_BASES = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]
+
+
+@pytest.fixture(scope="session")
+def patch_fixed_plan(patch_plan):
+    """The same patch and sequences with two fixed bases, 1.1 m from the dome's axis at 30 and 180 deg
+    (from 0.75 m the wrist could not bend down onto the opening's waypoints). Returns (part, plan)."""
+    from fpjax.planning.planner import plan_data
+    from tests.instances import PATCH_SEQUENCES
+
+    part, planner, airs, _, _ = patch_plan
+    fixed = tuple(dataclasses.replace(a, mobile=False, position=p, yaw=0.0) for a, p in zip(airs, FIXED_BASES))
+    result = planner.plan(fixed, PATCH_SEQUENCES)
+    assert result.failures == []
+    return part, plan_data(result, planner, fixed, "dome-patch", None, "fixed.alloc.json#0")

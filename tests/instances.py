@@ -1,4 +1,4 @@
-"""Small instances shared by the Stage 1 tests."""
+"""Small instances shared by the tests."""
 
 import numpy as np
 import trimesh
@@ -59,3 +59,22 @@ def reference_objectives(instance, airs, seqs, fixed):
         dt,
         bases=[a.position for a in airs] if fixed else None,
     )
+
+
+PATCH = ("L1-P01", "L1-P02", "L1-P08", "L1-P15", "L1-P16", "L2-P01", "L2-P13")
+# AIR 0 goes a quarter of the way round the dome for L1-P08 and back: its base must move twice.
+PATCH_SEQUENCES = [["L1-P01", "L1-P02", "L1-P08", "L2-P01"], ["L1-P15", "L1-P16", "L2-P13"]]
+
+
+def patch_instance(dome_part, lift=None):
+    """Seven tool-paths of the dome, two layers; `lift` = (id, dz) moves one tool-path up by dz."""
+    inst, _ = dome_part
+    layers = [[], []]
+    for pid in PATCH:
+        k = inst.ids.index(pid)
+        m = int(inst.waypoint_mask[k].sum())
+        w = inst.waypoints[k, :m].copy()
+        if lift and lift[0] == pid:
+            w[:, 2] += lift[1]
+        layers[int(pid[1]) - 1].append(ToolPath(pid, w, inst.normals[k, :m].copy()))
+    return build_instance("dome-patch", layers)

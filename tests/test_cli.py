@@ -1,8 +1,11 @@
+import json
+
 import numpy as np
 import trimesh
 
 from fpjax.cli import main
 from fpjax.instance_file import load_instance
+from fpjax.parts import open_part
 from fpjax.surfaces import dome
 
 
@@ -41,6 +44,38 @@ def test_export_round_trip_and_mesh(tmp_path, capsys):
     assert from_file[1:5] == built_in[1:5]
 
 
+def test_an_exported_part_names_its_mesh_and_brings_it_back(tmp_path, capsys):
+    # Written beside the file by default, named relative to it: the folder can move.
+    folder = tmp_path / "cell"
+    folder.mkdir()
+    assert main(["export", "dome", "-o", str(folder / "dome.json")]) == 0
+    assert json.loads((folder / "dome.json").read_text())["mesh"] == "dome.stl"
+    moved = tmp_path / "elsewhere"
+    folder.rename(moved)
+    part = open_part(str(moved / "dome.json"))
+    assert part.mesh is not None and len(part.mesh.faces) == len(dome()[1].faces)
+    np.testing.assert_allclose(part.mesh.vertices, dome()[1].vertices, atol=1e-6)  # STL stores float32
+    assert main(["export", "dome", "-o", str(tmp_path / "bare.json"), "--no-mesh"]) == 0
+    assert "mesh" not in json.loads((tmp_path / "bare.json").read_text())
+    assert open_part(str(tmp_path / "bare.json")).mesh is None
+    assert not (tmp_path / "bare.stl").exists()
+
+
+def test_a_missing_or_bad_mesh_is_named_with_the_instance_file(tmp_path, capsys):
+    assert main(["export", "dome", "-o", str(tmp_path / "dome.json")]) == 0
+    (tmp_path / "dome.stl").unlink()
+    assert main(["info", str(tmp_path / "dome.json")]) == 2
+    err = capsys.readouterr().err
+    assert err == f'fpjax: {tmp_path / "dome.json"}: mesh: no such file ({tmp_path / "dome.stl"}): "dome.stl"\n'
+    doc = json.loads((tmp_path / "dome.json").read_text())
+    doc["mesh"] = 3
+    (tmp_path / "dome.json").write_text(json.dumps(doc))
+    assert main(["info", str(tmp_path / "dome.json")]) == 2
+    assert capsys.readouterr().err == (
+        f"fpjax: {tmp_path / 'dome.json'}: mesh: expected the path of a mesh file (relative to this file): 3\n"
+    )
+
+
 def test_toolpaths_command(tmp_path, capsys):
     stl = tmp_path / "plate.stl"
     trimesh.creation.box(extents=(0.6, 1.0, 0.1)).export(stl)
@@ -48,6 +83,8 @@ def test_toolpaths_command(tmp_path, capsys):
     assert main(["toolpaths", str(stl), "--angles", "0,90,45,-45", "--spacing", "0.08", "-o", str(out)]) == 0
     inst = load_instance(out)
     assert inst.layer_sizes == (14, 8, 15, 15) and inst.name == "plate"
+    assert json.loads(out.read_text())["mesh"] == "plate.stl"  # the part's mesh travels with it
+    assert len(open_part(str(out)).mesh.faces) == 12
     assert np.allclose(inst.normals[inst.waypoint_mask], [0, 0, 1])
     assert "plate: 52 tool-paths in 4 layers (instance file)" in capsys.readouterr().out
 

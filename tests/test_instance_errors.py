@@ -63,7 +63,7 @@ CASES = {
     ),
     "unknown top-level key": (
         lambda d: d.update(units="mm"),
-        "units: unknown key (known: environment, format, layers, name, time_step, tow_width)",
+        "units: unknown key (known: environment, format, layers, mesh, name, time_step, tow_width)",
     ),
     "unknown format": (
         lambda d: d.update(format="fpjax-plan/1"),

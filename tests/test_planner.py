@@ -10,42 +10,17 @@ import pytest
 import fpjax.kinematics  # noqa: F401  (float64)
 from fpjax.cli import main
 from fpjax.config import identical_airs
-from fpjax.instance import ToolPath, build_instance
 from fpjax.instance_file import save_instance
 from fpjax.kinematics.robots import load_robot
-from fpjax.parts import Part
 from fpjax.planning.planner import Planner, plan_data
 from fpjax.planning.problem import N_BASE, N_JOINTS
 from fpjax.planning.validate import validate_plan
-
-PATCH = ("L1-P01", "L1-P02", "L1-P08", "L1-P15", "L1-P16", "L2-P01", "L2-P13")
-
-
-def patch_instance(dome_part, lift=None):
-    """Six tool-paths of the dome, two layers; `lift` = (id, dz) moves one tool-path up by dz."""
-    inst, _ = dome_part
-    layers = [[], []]
-    for pid in PATCH:
-        k = inst.ids.index(pid)
-        m = int(inst.waypoint_mask[k].sum())
-        w = inst.waypoints[k, :m].copy()
-        if lift and lift[0] == pid:
-            w[:, 2] += lift[1]
-        layers[int(pid[1]) - 1].append(ToolPath(pid, w, inst.normals[k, :m].copy()))
-    return build_instance("dome-patch", layers)
-
-
-# AIR 0 goes a quarter of the way round the dome for L1-P08 and back: its base must move twice.
-SEQUENCES = [["L1-P01", "L1-P02", "L1-P08", "L2-P01"], ["L1-P15", "L1-P16", "L2-P13"]]
+from tests.instances import PATCH_SEQUENCES, patch_instance
 
 
 @pytest.fixture(scope="module")
-def planned(dome_part):
-    inst = patch_instance(dome_part)
-    part = Part(inst, dome_part[1], None)
-    planner = Planner(inst, part.mesh, load_robot())
-    airs = identical_airs(2, transition_time=19.72)
-    result = planner.plan(airs, SEQUENCES)
+def planned(patch_plan):
+    part, planner, airs, result, _ = patch_plan
     return part, planner, airs, result
 
 
@@ -67,7 +42,7 @@ def test_patch_is_planned_completely_and_validates(planned):
 
 def test_same_seed_same_plan(planned):
     part, planner, airs, result = planned
-    again = planner.plan(airs, SEQUENCES)
+    again = planner.plan(airs, PATCH_SEQUENCES)
     np.testing.assert_array_equal(again.joints, result.joints)
     np.testing.assert_array_equal(again.bases, result.bases)
 
@@ -109,53 +84,39 @@ def test_padded_path_solve_equals_the_unpadded_one(planned):
 
 def test_warm_up_compiles_every_kernel_a_plan_uses(dome_part):
     # Experiments warm a Planner up in a thread while Stage 1 runs; the plan must then compile nothing
-    # big (its kernels compile in seconds; what is left are tiny programs such as a key split).
+    # big (its kernels compile in seconds; what is left are tiny programs such as a key split). A program
+    # read from the session's persistent cache counts with the time its compiling took (it would have
+    # been compiled without the cache).
     import jax
 
     inst = patch_instance(dome_part)
     planner = Planner(inst, dome_part[1], load_robot())
     planner.warm_up(2)
-    durations = []
+    durations, saved = [], []
 
     def listener(event, duration, **_):
         if event.endswith("backend_compile_duration"):
             durations.append(duration)
+        elif event == "/jax/compilation_cache/compile_time_saved_sec":
+            saved.append(duration)
+        elif event == "/jax/compilation_cache/cache_retrieval_time_sec":
+            durations.append(saved.pop() + duration)
 
     jax.monitoring.register_event_duration_secs_listener(listener)
     try:
-        result = planner.plan(identical_airs(2, transition_time=19.72), SEQUENCES, max_steps=6)
+        result = planner.plan(identical_airs(2, transition_time=19.72), PATCH_SEQUENCES, max_steps=6)
     finally:
         jax.monitoring.unregister_event_duration_listener(listener)
     assert len(result.waypoint_of) == 6 and not result.failures
     assert max(durations, default=0.0) < 0.5
 
 
-def test_validator_names_step_air_and_constraint_of_a_broken_pose(planned):
-    part, planner, airs, result = planned
-    plan = plan_data(result, planner, airs, "dome-patch", None, "test#0")
-    step = next(t for t, row in enumerate(plan.waypoints) if row[1] is not None and not row[1].endswith("/0"))
-    plan.joints = plan.joints.copy()
-    plan.joints[step, 1, 0] += 0.05  # joint 1: the roller swings sideways off its waypoint by centimetres
+def test_fixed_bases_plan_the_patch_completely_and_never_move(patch_fixed_plan):
+    part, plan = patch_fixed_plan
     report = validate_plan(plan, part)
-    assert not report["feasible"]
-    bad = [v for v in report["violations"] if v["constraint"] == "position_error"]
-    assert [(v["step"], v["air"], v["waypoint"]) for v in bad] == [(step, 1, plan.waypoints[step][1])]
-    assert bad[0]["value"] > 0.01 and bad[0]["bound"] == 1e-4
-
-
-def test_fixed_bases_plan_the_patch_completely_and_never_move(planned, dome_part):
-    # 1.1 m from the dome's axis, at 30 and 180 deg: the joint-limited reach test lets each base lay its
-    # AIR's whole sequence (from 0.75 m the wrist could not bend down onto the opening's waypoints).
-    part, planner, _, _ = planned
-    at = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]
-    airs = identical_airs(2, transition_time=19.72, positions=at)
-    result = planner.plan(airs, SEQUENCES)
-    assert result.failures == []
-    report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "test#0"), part)
     assert report["feasible"], report["violations"][:5]
-    np.testing.assert_allclose(
-        result.bases[:, :, :2], np.broadcast_to(np.array(at)[:, :2], result.bases[:, :, :2].shape)
-    )
+    at = np.array([a.position[:2] for a in plan.airs])
+    np.testing.assert_allclose(plan.bases[:, :, :2], np.broadcast_to(at, plan.bases[:, :, :2].shape))
 
 
 def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_path, capsys):
@@ -176,7 +137,7 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
             for i in range(2)
         ],
         "objectives": ["makespan"],
-        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": SEQUENCES}],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
         "chosen": 0,
     }
     (tmp_path / "a.json").write_text(json.dumps(alloc))
@@ -186,7 +147,7 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     assert "unreached: AIR 1 tool-path L2-P13 waypoint 0" in text
     assert "NOT feasible" in text
     plan = json.loads(out.read_text())
-    assert plan["format"] == "fpjax-plan/1" and plan["report"]["feasible"] is False
+    assert plan["format"] == "fpjax-plan/2" and plan["report"]["feasible"] is False
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
     names = {v["constraint"] for v in plan["report"]["violations"] if v["waypoint"].startswith("L2-P13/")}
     assert "position_error" in names
@@ -205,7 +166,7 @@ def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsy
         "instance_file": "patch.json",
         "airs": [{"base": {"mobile": True}}, {"base": {"mobile": True}}],
         "objectives": ["makespan"],
-        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": SEQUENCES}],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
         "chosen": 0,
     }
     (tmp_path / "a.json").write_text(json.dumps(alloc))

@@ -51,6 +51,7 @@ def write_tiny_run(folder: Path, instance) -> tuple[Path, Path]:
         instance_file=None,
         allocation=f"{alloc_file.name}#{PLANNED}",
         airs=airs,
+        sequences=in_threes,
         robot=robot,
         deformation=(0.0, 0.02),
         base_z=np.full(2, 0.3),

@@ -62,6 +62,7 @@ def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, ins
         instance_file,
         allocation_ref,
         tuple(airs),
+        [[planner.instance.ids[k] for k in seq] for seq in result.timeline.sequences],
         planner.robot,
         tuple(planner.problem.limits.deformation),
         result.base_z,
@@ -104,7 +105,7 @@ class Planner:
         later Planner of the same part and robot then reads them from disk instead of compiling."""
         s, p = self.solver, self.problem
         w, nm, d = self.path_arrays(0)
-        base_z = float(self.robot.base_size[2])
+        base_z = np.float64(self.robot.base_size[2])  # as `plan` passes it: a numpy scalar, not a weak float
         placer = BasePlacer(s, seed)
         base = base_guess(placer.center, w[0])
         q = np.zeros(N_JOINTS)

@@ -71,6 +71,22 @@ def sample_bands(instance: Instance, spacing: float = PART_SAMPLE_SPACING) -> np
     return np.array(out)
 
 
+def band_triangles(instance: Instance) -> np.ndarray:
+    """[F, 3, 3]: every tool-path's tow band as triangles, two per segment (the quad across the segment,
+    one tow width wide, that `sample_bands` samples): the part as far as its tool-paths tell (needs normals)."""
+    out = []
+    for k in range(instance.n_paths):
+        m = int(instance.waypoint_mask[k].sum())
+        w, n = instance.waypoints[k, :m], instance.normals[k, :m]
+        half = 0.5 * instance.tow_widths[k]
+        for a in range(m - 1):
+            seg = w[a + 1] - w[a]
+            side = half * np.cross(n[a], seg / np.linalg.norm(seg))
+            p, q, r, s = w[a] - side, w[a] + side, w[a + 1] + side, w[a + 1] - side
+            out += [[p, q, r], [p, r, s]]
+    return np.array(out, dtype=np.float64).reshape(-1, 3, 3)
+
+
 def footprint_halfplanes(points: np.ndarray) -> np.ndarray:
     """[F, 3]: (a, b, c) with (a, b) the unit outward normal of a hull edge and c its offset."""
     hull = ConvexHull(np.asarray(points)[:, :2])

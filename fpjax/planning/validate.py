@@ -1,9 +1,17 @@
 """The plan validator: every Stage 2 constraint of MODEL.md recomputed from a plan's poses alone, in float64.
 
-It shares forward kinematics and the sphere model with the solver and nothing else: the roller
-geometry is written again here in numpy from MODEL.md, distances to the part and obstacles are exact
-(a k-d tree over the sampled points, not the solver's distance field), and no solver margin applies: a
-value counts as a violation as soon as it passes its bound.
+It shares the robot model (its chain and spheres) with the solver and nothing else: forward kinematics
+and the roller geometry are written again here in numpy from the URDF's conventions and MODEL.md; the part is its triangles (the mesh, or the tow bands when
+the part has none), measured exactly (fpjax/triangles.py), not the solver's distance field over sampled
+points; the fixture is the exact distance between the base's box and the part's footprint; the schedule
+is recomputed on its own (execution.py). No solver margin applies: a value counts as a violation as soon
+as it passes its bound.
+
+Checked at every step, for every AIR: the roller at its waypoint (position, compaction, yaw, roll,
+approach) when it executes one; joint limits; self, inter-AIR, part, obstacle, floor and fixture
+clearances; a fixed base where it stands; the base still along a tool-path. And for the plan as a whole
+(execution.py): every waypoint of the sequences executed once, in order, by its AIR, at its scheduled time,
+and an AIR that executes none at a step holding its pose.
 """
 
 from __future__ import annotations
@@ -11,15 +19,39 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, cKDTree
 
+from fpjax.allocation_file import check_sequences
 from fpjax.errors import InputError
-from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.chain import Chain
 from fpjax.kinematics.robots import Robot
-from fpjax.kinematics.transforms import planar_pose
+from fpjax.planning.execution import HOLD_TOLERANCE, TIME_TOLERANCE, execution_rows, pose_change, schedule_visits
 from fpjax.planning.problem import DEFAULT_LIMITS, Limits
+from fpjax.triangles import Surface
 
 BASE_TOLERANCE = 1e-9  # m and rad: a base that must hold still moves less than this
+
+# The order of a step's rows in the report (and of the worst values).
+CONSTRAINTS = (
+    "position_error",
+    "deformation_min",
+    "deformation_max",
+    "yaw_error",
+    "roll_error",
+    "approach_deg",
+    "joint_limit_margin",
+    "self_clearance",
+    "air_clearance",
+    "part_clearance",
+    "obstacle_clearance",
+    "floor_clearance",
+    "fixture_clearance",
+    "fixed_base_motion",
+    "base_motion_in_toolpath",
+    "hold_motion",
+    "execution_order",
+    "schedule_error",
+)
 
 
 @dataclass
@@ -27,16 +59,37 @@ class Report:
     feasible: bool
     worst: dict[str, object]
     violations: list[dict] = field(default_factory=list)
-    checked: dict[str, int] = field(default_factory=dict)
+    checked: dict[str, object] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {"feasible": self.feasible, "worst": self.worst, "violations": self.violations, "checked": self.checked}
 
 
-def _pose_change(a: np.ndarray, b: np.ndarray) -> float:
-    """The larger of the x, y shifts and the turn (wrapped) between two base poses [x, y, yaw]."""
-    turn = np.arctan2(np.sin(a[2] - b[2]), np.cos(a[2] - b[2]))
-    return float(max(abs(a[0] - b[0]), abs(a[1] - b[1]), abs(turn)))
+@dataclass(frozen=True)
+class PartModel:
+    """What the robots must not touch, as the validator measures it."""
+
+    surface: Surface  # the part's triangles: its mesh, or its tow bands
+    hull: np.ndarray  # [H, 2] the footprint (the triangles' convex hull in x, y), counter-clockwise
+    obstacles: np.ndarray  # [E, 3] the instance's environment points
+    source: str  # "mesh" or "tow bands"
+
+    @staticmethod
+    def of(part) -> PartModel:
+        """From a Part: its mesh when it has one, else its tool-paths' tow bands."""
+        from fpjax.planning.scene import band_triangles
+
+        inst = part.instance
+        if part.mesh is not None:
+            surface, source = Surface.from_mesh(part.mesh), "mesh"
+        else:
+            if inst.normals is None:
+                raise ValueError(f"{inst.name}: the part has no mesh and no normals: nothing to validate against")
+            surface, source = Surface(band_triangles(inst)), "tow bands"
+        xy = surface.vertices[:, :2]
+        hull = xy[ConvexHull(xy).vertices]  # scipy gives 2-D hulls counter-clockwise
+        obstacles = np.asarray(inst.environment, dtype=np.float64).reshape(-1, 3)
+        return PartModel(surface, hull, obstacles, source)
 
 
 def laying_direction(w: np.ndarray, n: np.ndarray, m: int) -> np.ndarray:
@@ -65,6 +118,77 @@ def roller_values(T: np.ndarray, o: np.ndarray, n: np.ndarray, x_s: np.ndarray, 
     }
 
 
+def link_transforms(chain: Chain, q: np.ndarray, bases: np.ndarray, base_z: np.ndarray) -> np.ndarray:
+    """[..., J + 1, 4, 4]: every link's world transform at joints q [..., dof] on base poses [..., 3]
+    (x, y, yaw; `base_top` at height base_z [...] broadcast), in numpy."""
+    c, s = np.cos(bases[..., 2]), np.sin(bases[..., 2])
+    t = np.zeros(q.shape[:-1] + (4, 4))
+    t[..., 0, 0], t[..., 0, 1], t[..., 1, 0], t[..., 1, 1] = c, -s, s, c
+    t[..., 2, 2] = t[..., 3, 3] = 1.0
+    t[..., 0, 3], t[..., 1, 3], t[..., 2, 3] = bases[..., 0], bases[..., 1], base_z
+    out, k = [t], 0
+    for j, kind in enumerate(chain.joint_types):
+        t = t @ chain.origins[j]
+        if kind != "fixed":
+            motion = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4)).copy()
+            axis, value = np.asarray(chain.axes[j], dtype=np.float64), q[..., k]
+            if kind == "prismatic":
+                motion[..., :3, 3] = value[..., None] * axis
+            else:  # Rodrigues: I + sin K + (1 - cos) K^2
+                cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+                motion[..., :3, :3] = (
+                    np.eye(3)
+                    + np.sin(value)[..., None, None] * cross
+                    + (1 - np.cos(value))[..., None, None] * (cross @ cross)
+                )
+            t = t @ motion
+            k += 1
+        out.append(t)
+    return np.stack(out, axis=-3)
+
+
+def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """[...]: distance from 2-D points p to segments a-b (broadcast [..., 2])."""
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+def polygon_clearances(boxes: np.ndarray, hull: np.ndarray) -> np.ndarray:
+    """[B]: the distance between each convex polygon boxes[b] [V, 2] and the convex polygon `hull` [H, 2]
+    (both counter-clockwise), negative by the penetration depth where they overlap (the least overlap
+    over the separating-axis candidates: every edge normal of either)."""
+    edges_h = np.roll(hull, -1, axis=0) - hull
+    edges_b = np.roll(boxes, -1, axis=1) - boxes
+    normals = np.concatenate(
+        [
+            np.broadcast_to(np.stack([edges_h[:, 1], -edges_h[:, 0]], -1), (len(boxes), len(hull), 2)),
+            np.stack([edges_b[..., 1], -edges_b[..., 0]], -1),
+        ],
+        axis=1,
+    )  # [B, A, 2] outward for counter-clockwise polygons
+    normals = normals / np.linalg.norm(normals, axis=-1, keepdims=True)
+    on_b = np.einsum("bvc,bac->bav", boxes, normals)
+    on_h = np.einsum("hc,bac->bah", hull, normals)
+    gap = np.maximum(on_b.min(-1) - on_h.max(-1), on_h.min(-1) - on_b.max(-1)).max(axis=1)  # [B]
+    # Apart: the nearest pair among each polygon's vertices against the other's edges.
+    hull_next = np.roll(hull, -1, axis=0)
+    box_next = np.roll(boxes, -1, axis=1)
+    d_bh = _segment_distances(boxes[:, :, None], hull[None, None], hull_next[None, None]).min(axis=(1, 2))
+    d_hb = _segment_distances(hull[None, :, None], boxes[:, None], box_next[:, None]).min(axis=(1, 2))
+    return np.where(gap > 0, np.minimum(d_bh, d_hb), gap)
+
+
+def _box_polygons(bases: np.ndarray, base_size) -> np.ndarray:
+    """[..., 4, 2]: each base pose's box outline in x, y, counter-clockwise."""
+    hx, hy = 0.5 * float(base_size[0]), 0.5 * float(base_size[1])
+    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    c, s = np.cos(bases[..., 2]), np.sin(bases[..., 2])
+    x = bases[..., None, 0] + local[:, 0] * c[..., None] - local[:, 1] * s[..., None]
+    y = bases[..., None, 1] + local[:, 0] * s[..., None] + local[:, 1] * c[..., None]
+    return np.stack([x, y], axis=-1)
+
+
 def validate(
     robot: Robot,
     base_z: np.ndarray,
@@ -73,101 +197,129 @@ def validate(
     waypoint_of: list[list[tuple[int, int] | None]],
     waypoints: list[np.ndarray],
     normals: list[np.ndarray],
-    mobile: list[bool],
     fixed_bases: list[np.ndarray | None],
-    part_points: np.ndarray,
-    obstacle_points: np.ndarray,
-    footprint: np.ndarray,
+    model: PartModel,
     limits: Limits = DEFAULT_LIMITS,
     labels: list[str] | None = None,
+    times: np.ndarray | None = None,
+    due=None,
 ) -> Report:
     """bases [T, n, 3], joints [T, n, 6]; waypoint_of[t][i] = (tool-path, m) when AIR i is active at step t;
-    waypoints and normals per tool-path; fixed_bases[i] = [x, y, yaw] of a fixed base."""
+    waypoints and normals [M_k, 3] per tool-path; fixed_bases[i] = [x, y, yaw] of a fixed base. With the
+    step times [T] and `due` (execution.schedule_visits), the plan as a whole is checked too."""
     T, n = joints.shape[:2]
     sp = robot.spheres
     names = np.array(sp.link_names)
     on_part, not_base = (names != "roller") & (names != "base_top"), names != "base_top"
     radii = sp.radii
-    roots = np.array(planar_pose(bases[..., 0], bases[..., 1], bases[..., 2], 0.0))
-    roots[..., 2, 3] = base_z[None, :]
-    tf = np.asarray(link_transforms(robot.chain, joints, roots))  # [T, n, L, 4, 4]
-    t = tf[..., sp.link, :, :]
-    centers = np.einsum("tnsij,sj->tnsi", t[..., :3, :3], sp.centers) + t[..., :3, 3]  # [T, n, S, 3]
-    part_tree = cKDTree(part_points)
-    obstacle_tree = cKDTree(obstacle_points) if len(obstacle_points) else None
-    violations, worst = [], {}
     labels = labels or [str(k) for k in range(len(waypoints))]
+    tf = link_transforms(robot.chain, joints, bases, np.broadcast_to(base_z, (T, n)))  # [T, n, L, 4, 4]
+    t_s = tf[..., sp.link, :, :]
+    centers = np.einsum("tnsij,sj->tnsi", t_s[..., :3, :3], sp.centers) + t_s[..., :3, 3]  # [T, n, S, 3]
 
-    def record(name, value, bound, kind, step, air, where=None):
+    # Every clearance-like value per step and AIR ([T, n], at least 0), vectorised over the whole plan.
+    values: dict[str, np.ndarray] = {}
+    values["joint_limit_margin"] = np.min(np.minimum(joints - robot.lower, robot.upper - joints), axis=-1)
+    pairs = sp.self_pairs
+    if len(pairs):
+        gap = np.linalg.norm(centers[..., pairs[:, 0], :] - centers[..., pairs[:, 1], :], axis=-1)
+        values["self_clearance"] = np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], axis=-1)
+    part = model.surface.clearances(centers[:, :, on_part].reshape(-1, 3), np.tile(radii[on_part], T * n))
+    values["part_clearance"] = part.reshape(T, n, -1).min(axis=-1)
+    if len(model.obstacles):
+        dist, _ = cKDTree(model.obstacles).query(centers.reshape(-1, 3))
+        values["obstacle_clearance"] = (dist.reshape(T, n, -1) - radii).min(axis=-1)
+    values["floor_clearance"] = np.min(centers[:, :, not_base, 2] - radii[not_base], axis=-1)
+    values["fixture_clearance"] = polygon_clearances(
+        _box_polygons(bases, robot.base_size).reshape(-1, 4, 2), model.hull
+    ).reshape(T, n)
+    air = np.full((T, n, n), np.inf)
+    for i in range(n):
+        for j in range(i + 1, n):
+            gap = np.linalg.norm(centers[:, i, :, None] - centers[:, j, None], axis=-1) - radii[:, None] - radii
+            air[:, i, j] = air[:, j, i] = gap.min(axis=(1, 2))
+    fixed = np.zeros((T, n))  # a fixed base's distance from where it stands
+    for i, pose in enumerate(fixed_bases):
+        if pose is not None:
+            fixed[:, i] = [pose_change(bases[t, i], np.zeros(1), pose, np.zeros(1)) for t in range(T)]
+
+    rows: list[tuple[int, int, int, dict]] = []  # (step, AIR, constraint's rank, row): the report's order
+    worst: dict[str, float] = {}
+    rank = {name: r for r, name in enumerate(CONSTRAINTS)}
+
+    def add(name, value, bound, step, i, **extra):
+        row = {"step": int(step), "air": int(i), "constraint": name, "value": float(value), "bound": float(bound)}
+        rows.append((int(step), int(i), rank[name], {**row, **extra}))
+
+    def record(name, value, bound, kind, step, i, **extra):
+        """One value at one step and AIR, against its bound (kind "max": at most, "min": at least)."""
         better = max if kind == "max" else min
         worst[name] = value if name not in worst else better(worst[name], value)
-        bad = value > bound if kind == "max" else value < bound
-        if bad:
-            row = {"step": int(step), "air": int(air), "constraint": name, "value": float(value), "bound": float(bound)}
-            if where is not None:
-                row["waypoint"] = where
-            violations.append(row)
+        if (value > bound) if kind == "max" else (value < bound):
+            add(name, value, bound, step, i, **extra)
 
-    box = 0.5 * np.array(robot.base_size[:2])
-    corners = box * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])
-    lo_q, hi_q = robot.lower, robot.upper
+    for name, value in values.items():  # [T, n] each, at least 0
+        worst[name] = float(value.min())
+        for step, i in np.argwhere(value < 0.0):
+            add(name, value[step, i], 0.0, step, i)
+    if n > 1:
+        worst["air_clearance"] = float(air.min())
+        for step, i, j in np.argwhere(air < 0.0):
+            if i < j:
+                add("air_clearance", air[step, i, j], 0.0, step, i, other_air=int(j))
+    if any(pose is not None for pose in fixed_bases):
+        worst["fixed_base_motion"] = float(fixed.max())
+        for step, i in np.argwhere(fixed > BASE_TOLERANCE):
+            add("fixed_base_motion", fixed[step, i], BASE_TOLERANCE, step, i)
+
     d_lo, d_hi = limits.deformation
-    current_path = [None] * n
-    path_base = [None] * n
+    path_base: list[tuple[int, np.ndarray] | None] = [None] * n
+    worst["base_motion_in_toolpath"] = 0.0
     for step in range(T):
         for i in range(n):
-            q = joints[step, i]
-            record("joint_limit_margin", float(np.min(np.minimum(q - lo_q, hi_q - q))), 0.0, "min", step, i)
-            if fixed_bases[i] is not None:
-                dev = _pose_change(bases[step, i], fixed_bases[i])
-                record("fixed_base_motion", dev, BASE_TOLERANCE, "max", step, i)
             active = waypoint_of[step][i]
-            if active is not None:
-                k, m = active
-                where = f"{labels[k]}/{m}"
-                if m == 0 or current_path[i] != k:
-                    current_path[i], path_base[i] = k, bases[step, i].copy()
-                else:
-                    dev = _pose_change(bases[step, i], path_base[i])
-                    record("base_motion_in_toolpath", dev, BASE_TOLERANCE, "max", step, i, where)
-                x_s = laying_direction(waypoints[k], normals[k], m)
-                v = roller_values(tf[step, i, -1], waypoints[k][m], normals[k][m], x_s, robot.roller_radius)
-                record("position_error", v["position_error"], limits.position, "max", step, i, where)
-                record("deformation_min", v["deformation"], d_lo, "min", step, i, where)
-                record("deformation_max", v["deformation"], d_hi, "max", step, i, where)
-                record("yaw_error", abs(v["yaw_error"]), limits.orientation, "max", step, i, where)
-                record("roll_error", abs(v["roll_error"]), limits.orientation, "max", step, i, where)
-                record("approach_deg", v["approach_deg"], limits.pitch_deg, "max", step, i, where)
-            c = centers[step, i]
-            pairs = sp.self_pairs
-            if len(pairs):
-                gap = np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1) - radii[pairs[:, 0]] - radii[pairs[:, 1]]
-                record("self_clearance", float(gap.min()), 0.0, "min", step, i)
-            for j in range(i + 1, n):
-                gap = np.linalg.norm(c[:, None] - centers[step, j][None], axis=2) - radii[:, None] - radii[None, :]
-                record("air_clearance", float(gap.min()), 0.0, "min", step, i)
-            dist, _ = part_tree.query(c[on_part])
-            record("part_clearance", float(np.min(dist - radii[on_part])), 0.0, "min", step, i)
-            if obstacle_tree is not None:
-                dist, _ = obstacle_tree.query(c)
-                record("obstacle_clearance", float(np.min(dist - radii)), 0.0, "min", step, i)
-            record("floor_clearance", float(np.min(c[not_base, 2] - radii[not_base])), 0.0, "min", step, i)
-            x, y, yaw = bases[step, i]
-            turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-            world = np.array([x, y]) + corners @ turn.T
-            past = world @ footprint[:, :2].T - footprint[:, 2]  # [corner, edge]: > 0 beyond that edge
-            record("fixture_clearance", float(np.max(np.min(past, axis=0))), 0.0, "min", step, i)
-    worst = {k: float(v) for k, v in worst.items()}
-    checked = {"steps": int(T), "airs": int(n), "active_poses": sum(v is not None for row in waypoint_of for v in row)}
-    return Report(not violations, worst, violations, checked)
+            if active is None:
+                continue
+            k, m = active
+            where = {"waypoint": f"{labels[k]}/{m}"}
+            if m == 0 or path_base[i] is None or path_base[i][0] != k:
+                path_base[i] = (k, bases[step, i].copy())
+            else:
+                dev = pose_change(bases[step, i], np.zeros(1), path_base[i][1], np.zeros(1))
+                record("base_motion_in_toolpath", dev, BASE_TOLERANCE, "max", step, i, **where)
+            x_s = laying_direction(waypoints[k], normals[k], m)
+            v = roller_values(tf[step, i, -1], waypoints[k][m], normals[k][m], x_s, robot.roller_radius)
+            record("position_error", v["position_error"], limits.position, "max", step, i, **where)
+            record("deformation_min", v["deformation"], d_lo, "min", step, i, **where)
+            record("deformation_max", v["deformation"], d_hi, "max", step, i, **where)
+            record("yaw_error", abs(v["yaw_error"]), limits.orientation, "max", step, i, **where)
+            record("roll_error", abs(v["roll_error"]), limits.orientation, "max", step, i, **where)
+            record("approach_deg", v["approach_deg"], limits.pitch_deg, "max", step, i, **where)
+
+    complete = None
+    if due is not None:
+        plan_rows, plan_worst, complete = execution_rows(times, bases, joints, waypoint_of, due, labels)
+        worst.update(plan_worst)
+        rows += [(r["step"], r["air"], rank[r["constraint"]], r) for r in plan_rows]
+    rows.sort(key=lambda r: r[:3])
+    violations = [r[3] for r in rows]
+    checked = {
+        "steps": int(T),
+        "airs": int(n),
+        "active_poses": sum(v is not None for row in waypoint_of for v in row),
+        "part_model": model.source,
+    }
+    if complete is not None:
+        checked["complete"] = bool(complete)
+        checked["waypoints_due"] = sum(len(d) for d in due)
+    ordered = {k: float(worst[k]) for k in CONSTRAINTS if k in worst}
+    return Report(not violations, ordered, violations, checked)
 
 
-def validate_plan(plan, part) -> dict:
-    """The validator's report (FORMATS.md `report`) of a PlanData against its part."""
-    from fpjax.planning.scene import footprint_halfplanes, sample_bands, sample_mesh
-
+def validate_plan(plan, part, file: str = "plan") -> dict:
+    """The validator's report (FORMATS.md `report`) of a PlanData against its part (`file` names the plan
+    in errors). A waypoint label or a sequence that the part does not have is an InputError."""
     inst = part.instance
-    index = {pid: k for k, pid in enumerate(inst.ids)}
     waypoint_of = []
     for t, row in enumerate(plan.waypoints):
         out = []
@@ -176,16 +328,18 @@ def validate_plan(plan, part) -> dict:
                 out.append(None)
                 continue
             pid, _, m = str(label).rpartition("/")
-            k = index.get(pid)
-            if k is None or not m.isdigit() or int(m) >= int(inst.waypoint_mask[k].sum()):
-                raise InputError("plan", f"steps[{t}].poses[{i}].waypoint", f"no such waypoint in {inst.name}", label)
+            k = inst.index.get(pid)
+            if k is None or not m.isdigit() or int(m) >= int(inst.n_waypoints[k]):
+                raise InputError(file, f"steps[{t}].poses[{i}].waypoint", f"no such waypoint in {inst.name}", label)
             out.append((k, int(m)))
         waypoint_of.append(out)
-    counts = inst.waypoint_mask.sum(axis=1)
+    counts = inst.n_waypoints
     waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
     normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
-    points = sample_mesh(part.mesh) if part.mesh is not None else sample_bands(inst)
-    obstacles = np.asarray(inst.environment, dtype=np.float64).reshape(-1, 3)
+    prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
+    check_sequences(plan.sequences, inst, len(plan.airs), file, "sequences")
+    sequences = [[inst.index[pid] for pid in seq] for seq in plan.sequences]
+    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences)
     fixed = [None if a.mobile else np.array([a.position[0], a.position[1], a.yaw]) for a in plan.airs]
     limits = Limits(deformation=tuple(plan.deformation))
     rep = validate(
@@ -196,13 +350,12 @@ def validate_plan(plan, part) -> dict:
         waypoint_of,
         waypoints,
         normals,
-        [a.mobile for a in plan.airs],
         fixed,
-        points,
-        obstacles,
-        footprint_halfplanes(points),
+        PartModel.of(part),
         limits,
         list(inst.ids),
+        plan.times,
+        due,
     )
     out = rep.to_json()
     out["bounds"] = bound_table(limits)
@@ -225,6 +378,9 @@ def bound_table(limits: Limits) -> dict[str, float]:
         "obstacle_clearance": 0.0,
         "floor_clearance": 0.0,
         "fixture_clearance": 0.0,
-        "base_motion_in_toolpath": BASE_TOLERANCE,
         "fixed_base_motion": BASE_TOLERANCE,
+        "base_motion_in_toolpath": BASE_TOLERANCE,
+        "hold_motion": HOLD_TOLERANCE,
+        "execution_order": 0,
+        "schedule_error": TIME_TOLERANCE,
     }

@@ -23,7 +23,7 @@ from experiments.common import (
     one_air_time,
     study_folder,
 )
-from fpjax.files import read_json
+from fpjax.files import read_json, save_figure, write_text_atomic
 from fpjax.surfaces import PAPER_PARTS
 
 
@@ -141,11 +141,11 @@ def write_report(folder: Path, parts, airs, command: str) -> str:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(folder / "makespan_vs_airs.png", dpi=110)
+    save_figure(fig, folder / "makespan_vs_airs.png")
     plt.close(fig)
     lines += ["![makespan against AIRs](makespan_vs_airs.png)", ""]
     text = "\n".join(lines)
-    (folder / "report.md").write_text(text)
+    write_text_atomic(folder / "report.md", text)
     return text
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from fpjax.cli import main as fpjax_main
-from fpjax.files import read_json, write_json_atomic
+from fpjax.files import read_json, save_figure, write_json_atomic, write_text_atomic
 
 UNITS = {"makespan": "s", "min_distance": "m", "consecutive_distance": "m", "reachability": "m"}
 DIGITS = {"makespan": 1, "min_distance": 3, "consecutive_distance": 2, "reachability": 1}
@@ -64,7 +64,7 @@ def run_fpjax(args: list[str], log: Path) -> int:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         code = fpjax_main([str(a) for a in args])
-    log.write_text("$ fpjax " + " ".join(map(str, args)) + "\n" + out.getvalue())
+    write_text_atomic(log, "$ fpjax " + " ".join(map(str, args)) + "\n" + out.getvalue())
     print(out.getvalue(), end="")
     return code
 
@@ -125,7 +125,7 @@ def pareto_figure(alloc: dict, path: Path) -> None:
         draw_front(ax, values[x_name], values[name], x_name, name, alloc["chosen"])
     axes[0][0].legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -142,7 +142,7 @@ def gantt_figure(alloc: dict, k: int, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(10, 0.6 + 0.55 * len(airs)))
     draw_gantt(ax, gantt_bars(tasks, airs), [a.name for a in airs])
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from experiments.common import RunFolder, cli, command_line, markdown_table, study_folder
-from fpjax.files import write_json_atomic
+from fpjax.files import write_json_atomic, write_text_atomic
 
 ANGLES = 24  # candidate bases every 15 deg about the axis: every ring below is made of them
 RIM = 0.45  # m: the dome's rim from its axis (docs/parts.md)
@@ -120,7 +120,7 @@ def main(config: Config = DEFAULT) -> int:
         ),
         "",
     ]
-    (run / "report.md").write_text("\n".join(lines))
+    write_text_atomic(run / "report.md", "\n".join(lines))
     print("\n".join(lines))
     print(f"wrote {run / 'report.md'}")
     return 0

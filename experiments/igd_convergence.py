@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.common import RunFolder, cli, command_line, markdown_table, study_folder
-from fpjax.files import read_json
+from fpjax.files import read_json, save_figure, write_text_atomic
 
 PAPER_IMPROVEMENT = {"curved": 95.0, "dome": 42.0}  # % from the first generation to the last
 PAPER_FIGURE = {"curved": "Fig. 10", "dome": "Fig. 13"}
@@ -194,7 +194,7 @@ def write_report(folder: Path, config: Config, command: str) -> str:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(folder / "igd.png", dpi=110)
+    save_figure(fig, folder / "igd.png")
     plt.close(fig)
     lines = [
         "# IGD convergence (the paper's Fig. 10 and 13)",
@@ -213,7 +213,7 @@ def write_report(folder: Path, config: Config, command: str) -> str:
         "",
     ]
     text = "\n".join(lines)
-    (folder / "report.md").write_text(text)
+    write_text_atomic(folder / "report.md", text)
     return text
 
 

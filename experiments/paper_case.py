@@ -25,7 +25,7 @@ from experiments.common import (
     planned_waypoints,
     study_folder,
 )
-from fpjax.files import read_json
+from fpjax.files import read_json, write_text_atomic
 from fpjax.surfaces import PAPER_PARTS
 
 
@@ -179,7 +179,7 @@ def write_report(folder: Path, paper: PaperTable, command: str) -> str:
             f"- step {u['step']}, AIR {u['air']}, {u['toolpath']} waypoint {u['waypoint']}" for u in rep["unreached"]
         ]
     text = "\n".join(lines) + "\n"
-    (folder / "report.md").write_text(text)
+    write_text_atomic(folder / "report.md", text)
     return text
 
 

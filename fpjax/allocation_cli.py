@@ -138,7 +138,8 @@ def summary(result) -> str:
     work = "work / n" if same else "work shared fractionally"
     line = f"lower bound on makespan {lb['makespan']:.1f} s ({work} {lb['work']:.1f} s, prerequisite chain {lb['chain']:.1f} s)"
     if best_t is not None:
-        line += f"; gap: best {100 * (best_t / lb['makespan'] - 1):.2f} %, chosen {100 * (chosen_t / lb['makespan'] - 1):.2f} %"
+        best_gap, chosen_gap = (round(100 * (t / lb["makespan"] - 1), 2) + 0.0 for t in (best_t, chosen_t))  # no -0.00
+        line += f"; gap: best {best_gap:.2f} %, chosen {chosen_gap:.2f} %"
     lines.append(line)
     rate = result.evaluations / max(result.run_seconds, 1e-9)
     lines.append(
@@ -162,6 +163,9 @@ def cmd_allocate(args) -> int:
     objectives = args.objectives or (
         ("makespan", "min_distance", "consecutive_distance") + (("reachability",) if fixed else ())
     )
+    if not fixed and (args.robot != "fpjax-6dof" or args.spheres):
+        flag = "--robot" if args.robot != "fpjax-6dof" else "--spheres"
+        raise InputError(flag, None, "the arm's reach limits fixed bases only: give --fixed-bases or drop it")
     if "reachability" in objectives and not fixed:
         raise InputError("--objectives", None, "reachability needs fixed bases (--fixed-bases or an airs file)")
     if args.population % 2 or args.population < 4:

@@ -11,7 +11,7 @@ import numpy as np
 from fpjax import __version__
 from fpjax.config import OBJECTIVES, AIRSpec, facing_yaw
 from fpjax.errors import InputError, key_path
-from fpjax.files import check_keys, read_json, write_json_atomic
+from fpjax.files import check_keys, integer, number, read_json, text, write_json_atomic
 from fpjax.instance import Instance
 from fpjax.instance_file import check_format
 
@@ -141,7 +141,7 @@ def check_sequences(sequences: Any, instance: Instance, n_airs: int, file: str, 
         last_layer = -1
         for r, pid in enumerate(seq):
             at = f"{key_path(where, i)}[{r}]"
-            if pid not in instance.index:
+            if not isinstance(pid, str) or pid not in instance.index:
                 raise InputError(file, at, "unknown tool-path id", pid)
             if pid in seen:
                 raise InputError(file, at, f"tool-path given twice (also at {seen[pid]})", pid)
@@ -166,22 +166,68 @@ def parse_allocation(data: Any, file: str, instance: Instance) -> dict:
         ("instance_file", "lower_bound", "run"),
     )
     check_format(data, file, FORMAT)
+    for key in ("instance", "instance_file"):
+        if key in data:
+            text(data[key], file, key)
     airs = parse_airs(data["airs"], file)
     objectives = data["objectives"]
-    if not isinstance(objectives, list) or not objectives or any(o not in OBJECTIVES for o in objectives):
-        raise InputError(file, "objectives", f"expected names from {', '.join(OBJECTIVES)}", objectives)
+    if (
+        not isinstance(objectives, list)
+        or not objectives
+        or not all(isinstance(o, str) and o in OBJECTIVES for o in objectives)
+        or len(set(objectives)) != len(objectives)
+    ):
+        raise InputError(file, "objectives", f"expected distinct names from {', '.join(OBJECTIVES)}", objectives)
+    if "lower_bound" in data:
+        check_keys(data["lower_bound"], file, "lower_bound", LOWER_BOUND_KEYS)
+        for key, value in data["lower_bound"].items():
+            number(value, file, f"lower_bound.{key}")
+    if "run" in data and not isinstance(data["run"], dict):
+        raise InputError(file, "run", "expected an object (the run's settings)", data["run"])
     if not isinstance(data["solutions"], list) or not data["solutions"]:
         raise InputError(file, "solutions", "expected a non-empty list", data["solutions"])
     for s, sol in enumerate(data["solutions"]):
         at = key_path("solutions", s)
         check_keys(sol, file, at, ("objectives", "sequences"), ("schedule",))
+        check_keys(sol["objectives"], file, f"{at}.objectives", objectives)
+        for name in objectives:
+            number(sol["objectives"][name], file, f"{at}.objectives.{name}")
         check_sequences(sol["sequences"], instance, len(airs), file, f"{at}.sequences")
+        if "schedule" in sol:
+            _check_schedule(sol["schedule"], sol["sequences"], instance, file, f"{at}.schedule")
     chosen = data["chosen"]
     if isinstance(chosen, bool) or not isinstance(chosen, int) or not 0 <= chosen < len(data["solutions"]):
         raise InputError(
             file, "chosen", f"expected an index into solutions (0 .. {len(data['solutions']) - 1})", chosen
         )
     return {**data, "airs": airs}
+
+
+LOWER_BOUND_KEYS = ("makespan", "work", "chain")
+
+
+def _check_schedule(rows: Any, sequences: list[list[str]], instance: Instance, file: str, where: str) -> None:
+    """One row per tool-path (toolpath, air, start, finish, idle), each with the AIR whose sequence holds
+    it and times that can be: 0 <= start <= finish, idle >= 0. (The numbers are Stage 1's; the reader
+    does not recompute them: fpjax.allocation.sequences.objectives_of does.)"""
+    if not isinstance(rows, list) or len(rows) != instance.n_paths:
+        raise InputError(file, where, f"expected one row per tool-path ({instance.n_paths})", rows)
+    air_of = {pid: i for i, seq in enumerate(sequences) for pid in seq}
+    seen = set()
+    for r, row in enumerate(rows):
+        at = key_path(where, r)
+        check_keys(row, file, at, ("toolpath", "air", "start", "finish", "idle"))
+        pid = row["toolpath"]
+        if not isinstance(pid, str) or pid not in air_of:
+            raise InputError(file, f"{at}.toolpath", "unknown tool-path id", pid)
+        if pid in seen:
+            raise InputError(file, f"{at}.toolpath", "tool-path given twice", pid)
+        seen.add(pid)
+        if integer(row["air"], file, f"{at}.air", 0, len(sequences) - 1) != air_of[pid]:
+            raise InputError(file, f"{at}.air", f"the sequences give {pid} to AIR {air_of[pid]}", row["air"])
+        start = number(row["start"], file, f"{at}.start", minimum=0.0)
+        number(row["finish"], file, f"{at}.finish", minimum=start)
+        number(row["idle"], file, f"{at}.idle", minimum=0.0)
 
 
 def load_allocation(path: str | os.PathLike, instance: Instance) -> dict:

@@ -25,4 +25,7 @@ def enable() -> str | None:
     if folder.lower() == "off":
         return None
     jax.config.update("jax_compilation_cache_dir", folder)
+    # Every program, not only those that took a second to compile: a plan's eager steps compile some
+    # ninety small ones (a tenth to a quarter of a second each here), as many as its big kernels take.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return folder

@@ -141,3 +141,17 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
 def write_json_atomic(path: str | os.PathLike, value: Any) -> None:
     """Serialise first (a value that cannot be written leaves no file behind), then write atomically."""
     write_bytes_atomic(path, dumps(value).encode("utf-8"))
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """A UTF-8 text file, written atomically (a report, a log)."""
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """A matplotlib figure as an image file (its format from the suffix), written atomically."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=dpi, format=Path(path).suffix.lstrip(".").lower() or "png")
+    write_bytes_atomic(path, buffer.getvalue())

@@ -50,7 +50,23 @@ def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -
     ]
     for mask, origin, edge, t in regions:
         out = np.where(mask[..., None], origin + t[..., None] * edge, out)
+    # A degenerate triangle (its corners on a line, or some of them one point) is its longest edge, where
+    # the regions above are undefined (0 / 0): the nearest point of its three edges.
+    n2 = np.sum(np.cross(ab, ac) ** 2, axis=-1)
+    flat = n2 <= 1e-20 * dot(ab, ab) * dot(ac, ac)
+    if np.any(flat):
+        edges = [_on_segment(p, u, v) for u, v in ((a, b), (b, c), (c, a))]
+        dist = np.stack([np.sum((e - p) ** 2, axis=-1) for e in edges])
+        best = np.choose(np.argmin(dist, axis=0)[..., None], edges)
+        out = np.where(flat[..., None], best, out)
     return out
+
+
+def _on_segment(p, u, v):
+    """[..., 3]: the point of segment u-v nearest to p."""
+    d = v - u
+    t = np.clip(np.sum((p - u) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
+    return u + t[..., None] * d
 
 
 def _split(triangles: np.ndarray, max_edge: float) -> np.ndarray:

@@ -10,7 +10,9 @@ from fpjax.cli_args import whole_number
 def add_view_parser(sub) -> None:
     p = sub.add_parser("view", help="the viewer in a browser: part, tool-paths, robots along the plan, schedule, front")
     p.add_argument("files", nargs="+", metavar="RUN_DIR | ALLOC.json [PLAN.json]")
-    p.add_argument("--port", type=whole_number(0), default=8080, help="port to serve on, 0 for any free one (8080)")
+    p.add_argument(
+        "--port", type=whole_number(0, 65535), default=8080, help="port to serve on, 0 for any free one (8080)"
+    )
     p.add_argument("--host", default="127.0.0.1", help="address to serve on; 0.0.0.0 for other machines (127.0.0.1)")
     p.add_argument("--no-view", action="store_true", help="read and check the files, print what would be shown, exit")
     p.set_defaults(run=cmd_view)

@@ -15,12 +15,18 @@ from fpjax.surfaces import curved_surface, dome
 
 @pytest.fixture(scope="session", autouse=True)
 def compilation_cache(tmp_path_factory):
-    folder = str(tmp_path_factory.mktemp("jax-cache"))
-    before = jax.config.jax_compilation_cache_dir
+    # One folder for the whole run: with pytest-xdist each worker has a base folder of its own below a
+    # shared one, and every worker reads what the others compiled.
+    root = tmp_path_factory.getbasetemp()
+    folder = root.parent if root.name.startswith("popen-gw") else root
+    folder = str(folder / "jax-cache")
+    before = jax.config.jax_compilation_cache_dir, jax.config.jax_persistent_cache_min_compile_time_secs
     jax.config.update("jax_compilation_cache_dir", folder)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)  # as fpjax.compile_cache.enable
     os.environ["FPJAX_COMPILATION_CACHE"] = folder
     yield folder
-    jax.config.update("jax_compilation_cache_dir", before)
+    jax.config.update("jax_compilation_cache_dir", before[0])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", before[1])
 
 
 @pytest.fixture(scope="session")

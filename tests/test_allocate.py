@@ -247,7 +247,7 @@ def test_airs_file_bases_without_a_yaw_face_the_part():
 
 
 SPREAD_SCRIPT = """
-import jax, numpy as np
+import sys, jax, numpy as np
 import fpjax.allocation
 from fpjax.allocation.problem import build_problem
 from fpjax.allocation.run import run_nsga2, runs_sharding
@@ -256,24 +256,39 @@ from tests.instances import hand_instance, hand_airs
 assert len(jax.devices()) == 2
 assert runs_sharding(3) is None and len(runs_sharding(4).device_set) == 2
 problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
-spread, (h1, m1), _ = run_nsga2(problem, config, (0, 1))
-alone, (h2, m2), _ = run_nsga2(problem, config, (0, 1), spread=False)
-print(len(spread.objectives.sharding.device_set), len(alone.objectives.sharding.device_set))
-same = [np.array_equal(np.asarray(a), np.asarray(b)) for a, b in
-        [(spread.objectives, alone.objectives), (spread.population.perm, alone.population.perm), (h1, h2), (m1, m2)]]
-print(all(same))
+spread, (h, m), _ = run_nsga2(problem, config, (0, 1))
+print(len(spread.objectives.sharding.device_set))
+arrays = dict(objectives=spread.objectives, perm=spread.population.perm, h=h, m=m)
+np.savez(sys.argv[1], **{k: np.asarray(v) for k, v in arrays.items() if v is not None})  # fronts: when recorded
 """
 
 
-def test_independent_runs_spread_over_two_devices_give_the_same_results():
-    # Two CPU devices stand in for two accelerators (XLA's host device count, in a fresh process).
+def test_independent_runs_spread_over_two_devices_give_the_same_results(tmp_path):
+    # Two CPU devices stand in for two accelerators (XLA's host device count, in a fresh process); the
+    # same runs on this process's one device give the same numbers.
     import os
     import subprocess
     import sys
     from pathlib import Path
 
+    from fpjax.allocation.problem import build_problem
+    from fpjax.allocation.run import run_nsga2
+    from fpjax.config import Stage1Config
+    from tests.instances import hand_airs, hand_instance
+
     root = Path(__file__).resolve().parent.parent
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "PYTHONPATH": str(root)}
-    out = subprocess.run([sys.executable, "-c", SPREAD_SCRIPT], env=env, cwd=root, capture_output=True, text=True)
+    saved = tmp_path / "spread.npz"
+    args = [sys.executable, "-c", SPREAD_SCRIPT, str(saved)]
+    out = subprocess.run(args, env=env, cwd=root, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["2", "1", "True"]
+    assert out.stdout.split() == ["2"]
+    problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
+    alone, (h, m), _ = run_nsga2(problem, config, (0, 1))
+    assert len(alone.objectives.sharding.device_set) == 1
+    spread = np.load(saved)
+    mine = {"objectives": alone.objectives, "perm": alone.population.perm, "h": h, "m": m}
+    mine = {k: np.asarray(v) for k, v in mine.items() if v is not None}
+    assert sorted(spread.files) == sorted(mine)
+    for name, value in mine.items():
+        assert np.array_equal(spread[name], value), name

@@ -26,9 +26,12 @@ def check_case_report(out, code, module, paper_chosen, paper_best_makespan):
         assert (out / name).stat().st_size > 0
     alloc = json.loads((out / "allocation.json").read_text())
     plan = json.loads((out / "plan.json").read_text())
-    assert code == (0 if plan["report"]["feasible"] else 1)
     assert alloc["run"]["population"] == 40 and alloc["run"]["generations"] == 20
     assert len(plan["steps"]) == 12  # the quick preset plans the first 12 steps
+    # Those steps are feasible and every waypoint due by the last of them is planned.
+    report = plan["report"]
+    assert code == 0 and report["feasible"] and report["unreached"] == [], report["violations"][:3]
+    assert report["checked"]["complete"] is False and report["checked"]["active_poses"] >= 12
     report = (out / "report.md").read_text()
     k = alloc["chosen"]
     chosen = alloc["solutions"][k]["objectives"]
@@ -44,6 +47,7 @@ def check_case_report(out, code, module, paper_chosen, paper_best_makespan):
     assert f"python -m experiments.{module} --quick" in report
 
 
+@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
 def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
     out, code = quick_run
     check_case_report(
@@ -68,11 +72,12 @@ def test_quick_case_study_1_writes_both_stages_figures_and_report(tmp_path):
     assert "| best min_distance, paper | - | 1.660 | - |" in (out / "report.md").read_text()
 
 
+@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
 def test_report_follows_the_files_and_a_finished_run_is_skipped(quick_run, tmp_path, capsys):
     out, _ = quick_run
     # Resumed: both stages are found done (same settings), so nothing is recomputed and the files stay.
     before = {n: (out / n).read_bytes() for n in ("allocation.json", "plan.json")}
-    assert case_study_2.main(dataclasses.replace(case_study_2.QUICK, out=str(out))) in (0, 1)
+    assert case_study_2.main(dataclasses.replace(case_study_2.QUICK, out=str(out))) == 0
     printed = capsys.readouterr().out
     assert f"wrote {out / 'allocation.json'}" not in printed and f"wrote {out / 'plan.json'}" not in printed
     assert f"wrote {out / 'report.md'}" in printed
@@ -92,6 +97,7 @@ def test_experiment_command_refuses_an_unknown_study(capsys):
     assert "unknown study 'case_study_9'" in capsys.readouterr().err
 
 
+@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
 def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the_bound(quick_run, tmp_path):
     out = tmp_path / "cs3"
     assert case_study_3.main(dataclasses.replace(case_study_3.QUICK, out=str(out))) == 0

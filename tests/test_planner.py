@@ -17,6 +17,8 @@ from fpjax.planning.problem import N_BASE, N_JOINTS
 from fpjax.planning.validate import validate_plan
 from tests.instances import PATCH_SEQUENCES, patch_instance
 
+pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
+
 
 @pytest.fixture(scope="module")
 def planned(patch_plan):
@@ -119,9 +121,38 @@ def test_fixed_bases_plan_the_patch_completely_and_never_move(patch_fixed_plan):
     np.testing.assert_allclose(plan.bases[:, :, :2], np.broadcast_to(at, plan.bases[:, :, :2].shape))
 
 
+def test_the_command_plans_the_whole_patch_feasibly(patch_plan, tmp_path, capsys):
+    # `fpjax plan` on the patch's allocation (its instance file naming the dome's mesh): exit 0, every
+    # waypoint planned, every constraint holds; the file validates on its own to the same report.
+    from fpjax.plan_file import plan_to_json
+
+    part, _, airs, _, planned_data = patch_plan
+    part.mesh.export(tmp_path / "dome.stl")
+    save_instance(part.instance, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")
+    alloc = {
+        "format": "fpjax-allocation/1",
+        "instance": "dome-patch",
+        "instance_file": "patch.json",
+        "airs": plan_to_json(planned_data)["airs"],
+        "objectives": ["makespan"],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
+        "chosen": 0,
+    }
+    (tmp_path / "a.json").write_text(json.dumps(alloc))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(tmp_path / "a.json"), "--quiet", "-o", str(out)]) == 0
+    assert "feasible: every constraint holds" in capsys.readouterr().out
+    report = json.loads(out.read_text())["report"]
+    assert report["feasible"] and report["unreached"] == [] and report["checked"]["complete"]
+    assert report["checked"]["active_poses"] == report["checked"]["waypoints_due"] == 37
+    assert report["checked"]["part_model"] == "mesh"
+    assert main(["validate", str(out)]) == 0
+
+
 def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_path, capsys):
     inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
-    save_instance(inst, tmp_path / "patch.json")
+    dome_part[1].export(tmp_path / "dome.stl")
+    save_instance(inst, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")  # the part: the dome
     alloc = {
         "format": "fpjax-allocation/1",
         "instance": "dome-patch",
@@ -149,7 +180,7 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     plan = json.loads(out.read_text())
     assert plan["format"] == "fpjax-plan/2" and plan["report"]["feasible"] is False
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
-    names = {v["constraint"] for v in plan["report"]["violations"] if v["waypoint"].startswith("L2-P13/")}
+    names = {v["constraint"] for v in plan["report"]["violations"] if v.get("waypoint", "").startswith("L2-P13/")}
     assert "position_error" in names
     assert all(not v.get("waypoint", "").startswith("L1-") for v in plan["report"]["violations"])
     # the written plan validates the same way on its own

@@ -24,6 +24,8 @@ from tests.plan_edits import (
     transforms,
 )
 
+pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
+
 START = 0  # AIR 1 holds its start pose here
 
 

@@ -13,6 +13,8 @@ from fpjax.planning.validate import validate_plan
 from tests import reference_allocation as ref
 from tests.plan_edits import edited, set_pose
 
+pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
+
 
 @pytest.fixture(scope="module")
 def feasible(patch_plan):

@@ -59,6 +59,20 @@ def _page_socket(profile, deadline: float) -> str:
     return pages[0]["webSocketDebuggerUrl"]
 
 
+SHADED = 2000  # colours in a rendered scene (shading); a blank page or a bare panel has a few dozen
+
+
+def scene_of(path) -> np.ndarray:
+    """The screenshot's scene, below the notice and left of the panel: (H, W, 3) ints 0..255."""
+    rgb = (matplotlib.image.imread(path)[..., :3] * 255).astype(int)
+    assert rgb.shape == (HEIGHT, WIDTH, 3)
+    return rgb[NOTICE_BOTTOM:, :PANEL_LEFT]
+
+
+def scene_colours(path) -> int:
+    return len(np.unique(scene_of(path).reshape(-1, 3), axis=0))
+
+
 def screenshot(url: str, path, profile, timeout: float = 120.0) -> str:
     """Open `url` in headless chromium, wait for the viewer's panel, save a PNG; returns the page's text."""
     command = [
@@ -87,10 +101,13 @@ def screenshot(url: str, path, profile, timeout: float = 120.0) -> str:
             assert time.monotonic() < deadline, f"the panel never showed {READY!r}; the page read: {text[:300]!r}"
             time.sleep(0.5)
             text = page.call("Runtime.evaluate", expression="document.body.innerText")["result"].get("value", "")
-        # The scene's messages came before the panel's last; give the renderer a few frames.
-        page.call("Runtime.evaluate", expression="new Promise(r => setTimeout(r, 2000))", awaitPromise=True)
-        shot = page.call("Page.captureScreenshot", format="png")
-        path.write_bytes(base64.b64decode(shot["data"]))
+        # The scene's messages came before the panel's last; the renderer (WebGL in software) may need
+        # seconds more when the machine is busy: shoot until the scene is drawn or the deadline passes.
+        while True:
+            page.call("Runtime.evaluate", expression="new Promise(r => setTimeout(r, 1000))", awaitPromise=True)
+            path.write_bytes(base64.b64decode(page.call("Page.captureScreenshot", format="png")["data"]))
+            if scene_colours(path) > SHADED or time.monotonic() > deadline:
+                break
         page.socket.close()
         return text
     finally:
@@ -111,12 +128,9 @@ def test_page_shows_the_scene(tmp_path, dome_part):
     finally:
         viewer.stop()
     assert "t = 30.0 s of 960.3 s (makespan of #1)" in text
-    rgb = (matplotlib.image.imread(shot)[..., :3] * 255).astype(int)
-    assert rgb.shape == (HEIGHT, WIDTH, 3)
-    scene = rgb[NOTICE_BOTTOM:, :PANEL_LEFT]
+    scene = scene_of(shot)
     r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
-    # A rendered scene has shading: many colours; a blank page or a bare panel has a few dozen.
-    assert len(np.unique(scene.reshape(-1, 3), axis=0)) > 2000
+    assert scene_colours(shot) > SHADED
     blue = (b > 120) & (b > r + 60) & (b > g + 20)  # air1's base and head (tab:blue, shaded)
     orange = (r > 180) & (r > g + 60) & (g > b + 40)  # air2's (tab:orange)
     assert blue.sum() > 500 and orange.sum() > 500, (blue.sum(), orange.sum())

@@ -68,13 +68,18 @@ def robot_from_urdf(text: str, sphere_model: SphereModel, source: str = "<urdf>"
             source, f"link '{TIP}'.collision.cylinder", "its axis must be the link's y axis", axis.tolist()
         )
     base = _one_shape(source, model.collisions, ROOT, "box")
+    links = ", ".join(model.chain.link_names)
     for link in sphere_model.spheres:
         if link not in model.chain.link_names:
             raise InputError(
-                spheres_file or source,
-                f"collision_spheres.{link}",
-                f"no such link in the chain ({', '.join(model.chain.link_names)})",
+                spheres_file or source, f"collision_spheres.{link}", f"no such link in the chain ({links})"
             )
+    for pair in sorted(tuple(sorted(p)) for p in sphere_model.ignore):
+        for link in pair:
+            if link not in model.chain.link_names:
+                raise InputError(
+                    spheres_file or source, "self_collision_ignore", f"no such link in the chain ({links})", link
+                )
     return Robot(
         name=model.name or Path(source).stem,
         urdf=text,

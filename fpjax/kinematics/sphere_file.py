@@ -30,6 +30,9 @@ def _is_yaml(path: str | Path) -> bool:
 
 def parse_spheres(obj, file: str = "<spheres>") -> SphereModel:
     check_keys(obj, file, "", KEYS, OPTIONAL)
+    for key in ("robot", "comment"):
+        if key in obj and not isinstance(obj[key], str):
+            raise InputError(file, key, "expected a string", obj[key])
     table = obj["collision_spheres"]
     if not isinstance(table, dict) or not table:
         raise InputError(file, "collision_spheres", "expected a non-empty mapping of link names to sphere lists", table)
@@ -53,7 +56,7 @@ def parse_spheres(obj, file: str = "<spheres>") -> SphereModel:
             out.append((tuple(float(c) for c in center), float(radius)))
         spheres[str(link)] = out
     ignore = set()
-    table = obj.get("self_collision_ignore", {}) or {}
+    table = obj.get("self_collision_ignore", {})
     if not isinstance(table, dict):
         raise InputError(file, "self_collision_ignore", "expected a mapping of link names to link lists", table)
     for link, others in table.items():

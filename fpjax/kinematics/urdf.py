@@ -3,7 +3,7 @@
 Reads links, revolute / continuous / prismatic / fixed joints (origin xyz and rpy, axis, limits) and
 the box, cylinder and sphere shapes of each link's <visual> and <collision> (for drawing and for the
 roller's and base's sizes; meshes are kept as names only). The chain is the path from `root` to `tip`;
-other branches are ignored.
+other branches are ignored, and so are materials, inertials and transmissions.
 """
 
 from __future__ import annotations
@@ -78,7 +78,10 @@ def _shapes(file: str, key: str, link: ET.Element, tag: str) -> list[Shape]:
             raise InputError(file, where, "missing <geometry>")
         g = geometry[0]
         if g.tag == "box":
-            out.append(Shape("box", origin, size=_floats(file, f"{where}.box.size", g.get("size"), 3, (0.0,) * 3)))
+            size = _floats(file, f"{where}.box.size", g.get("size"), 3, (math.nan,) * 3)
+            if not all(v > 0 for v in size):
+                raise InputError(file, f"{where}.box.size", "expected 3 positive numbers", g.get("size"))
+            out.append(Shape("box", origin, size=size))
         elif g.tag == "cylinder":
             out.append(
                 Shape(
@@ -91,7 +94,9 @@ def _shapes(file: str, key: str, link: ET.Element, tag: str) -> list[Shape]:
         elif g.tag == "sphere":
             out.append(Shape("sphere", origin, radius=_number(file, where, g, "radius")))
         elif g.tag == "mesh":
-            out.append(Shape("mesh", origin, filename=g.get("filename", "")))
+            if not g.get("filename"):
+                raise InputError(file, f"{where}.mesh", "missing attribute 'filename'")
+            out.append(Shape("mesh", origin, filename=g.get("filename")))
         else:
             raise InputError(file, where, "unknown geometry (known: box, cylinder, sphere, mesh)", g.tag)
     return out
@@ -117,10 +122,15 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
         if name not in links:
             raise InputError(file, f"link '{name}'", f"not found (links: {', '.join(links) or 'none'})")
 
-    by_child = {}
+    by_child, joint_names = {}, set()
     for joint in robot.findall("joint"):
-        name = joint.get("name") or "?"
+        name = joint.get("name")
+        if not name:
+            raise InputError(file, "joint", "missing attribute 'name'")
         key = f"joint '{name}'"
+        if name in joint_names:
+            raise InputError(file, key, "defined twice")
+        joint_names.add(name)
         parent, child = joint.find("parent"), joint.find("child")
         if parent is None or child is None or not parent.get("link") or not child.get("link"):
             raise InputError(file, key, "needs <parent link=...> and <child link=...>")
@@ -145,7 +155,7 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
 
     link_names, joint_names, types, origins, axes, lower, upper = [root], [], [], [], [], [], []
     for joint in path:
-        name = joint.get("name") or "?"
+        name = joint.get("name")
         key = f"joint '{name}'"
         kind = joint.get("type")
         if kind not in ("revolute", "continuous", "prismatic", "fixed"):
@@ -164,6 +174,10 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
                 raise InputError(file, key, f"a {kind} joint needs <limit lower=... upper=...>")
             lo = _floats(file, f"{key}.limit.lower", limit.get("lower"), 1, (0.0,))[0]
             hi = _floats(file, f"{key}.limit.upper", limit.get("upper"), 1, (0.0,))[0]
+            for attribute in ("velocity", "effort"):  # not used yet, but a present one must be a number >= 0
+                value = limit.get(attribute)
+                if _floats(file, f"{key}.limit.{attribute}", value, 1, (0.0,))[0] < 0:
+                    raise InputError(file, f"{key}.limit.{attribute}", "expected a number >= 0", value)
             if lo > hi:
                 raise InputError(file, f"{key}.limit", "lower above upper", [lo, hi])
         link_names.append(joint.find("child").get("link"))

@@ -56,10 +56,15 @@ def schedule_visits(waypoints: list[np.ndarray], prerequisites: list[list[int]],
     return out
 
 
+def base_change(a, b) -> float:
+    """The larger of the x, y shifts (m) and the turn (rad, wrapped) between two base poses [x, y, yaw]."""
+    turn = np.arctan2(np.sin(a[2] - b[2]), np.cos(a[2] - b[2]))
+    return float(max(np.max(np.abs(np.asarray(a[:2]) - b[:2])), abs(turn)))
+
+
 def pose_change(a_base, a_joints, b_base, b_joints) -> float:
-    """The largest change between two poses: base x and y (m), yaw (rad, wrapped) and joints (rad)."""
-    turn = np.arctan2(np.sin(a_base[2] - b_base[2]), np.cos(a_base[2] - b_base[2]))
-    return float(max(np.max(np.abs(a_base[:2] - b_base[:2])), abs(turn), np.max(np.abs(a_joints - b_joints))))
+    """The largest change between two poses: the base's (`base_change`) and the joints' (rad)."""
+    return max(base_change(a_base, b_base), float(np.max(np.abs(a_joints - b_joints))))
 
 
 def execution_rows(times, bases, joints, waypoint_of, due, labels):

@@ -62,7 +62,8 @@ def sample_bands(instance: Instance, spacing: float = PART_SAMPLE_SPACING) -> np
         for a in range(m - 1):
             seg = w[a + 1] - w[a]
             steps = max(1, int(np.ceil(np.linalg.norm(seg) / spacing)))
-            side = np.cross(n[a], seg / np.linalg.norm(seg))
+            side = np.cross(n[a], seg)
+            side /= np.linalg.norm(side)  # across the band, in the surface: the tow's full width
             for s in np.linspace(0.0, 1.0, steps, endpoint=False):
                 base = w[a] + s * seg
                 for u in np.linspace(-half, half, max(2, int(np.ceil(2 * half / spacing)) + 1)):
@@ -81,7 +82,8 @@ def band_triangles(instance: Instance) -> np.ndarray:
         half = 0.5 * instance.tow_widths[k]
         for a in range(m - 1):
             seg = w[a + 1] - w[a]
-            side = half * np.cross(n[a], seg / np.linalg.norm(seg))
+            side = np.cross(n[a], seg)
+            side *= half / np.linalg.norm(side)
             p, q, r, s = w[a] - side, w[a] + side, w[a + 1] + side, w[a + 1] - side
             out += [[p, q, r], [p, r, s]]
     return np.array(out, dtype=np.float64).reshape(-1, 3, 3)

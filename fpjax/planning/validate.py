@@ -1,11 +1,11 @@
 """The plan validator: every Stage 2 constraint of MODEL.md recomputed from a plan's poses alone, in float64.
 
 It shares the robot model (its chain and spheres) with the solver and nothing else: forward kinematics
-and the roller geometry are written again here in numpy from the URDF's conventions and MODEL.md; the part is its triangles (the mesh, or the tow bands when
-the part has none), measured exactly (fpjax/triangles.py), not the solver's distance field over sampled
-points; the fixture is the exact distance between the base's box and the part's footprint; the schedule
-is recomputed on its own (execution.py). No solver margin applies: a value counts as a violation as soon
-as it passes its bound.
+and the roller geometry are written again here in numpy from the URDF's conventions and MODEL.md; the
+part is its triangles (the mesh, or the tow bands when the part has none), measured exactly
+(fpjax/triangles.py), not the solver's distance field over sampled points; the fixture is the exact
+distance between the base's box and the part's footprint; the schedule is recomputed on its own
+(execution.py). No solver margin applies: a value counts as a violation as soon as it passes its bound.
 
 Checked at every step, for every AIR: the roller at its waypoint (position, compaction, yaw, roll,
 approach) when it executes one; joint limits; self, inter-AIR, part, obstacle, floor and fixture
@@ -25,7 +25,7 @@ from fpjax.allocation_file import check_sequences
 from fpjax.errors import InputError
 from fpjax.kinematics.chain import Chain
 from fpjax.kinematics.robots import Robot
-from fpjax.planning.execution import HOLD_TOLERANCE, TIME_TOLERANCE, execution_rows, pose_change, schedule_visits
+from fpjax.planning.execution import HOLD_TOLERANCE, TIME_TOLERANCE, base_change, execution_rows, schedule_visits
 from fpjax.planning.problem import DEFAULT_LIMITS, Limits
 from fpjax.triangles import Surface
 
@@ -241,7 +241,7 @@ def validate(
     fixed = np.zeros((T, n))  # a fixed base's distance from where it stands
     for i, pose in enumerate(fixed_bases):
         if pose is not None:
-            fixed[:, i] = [pose_change(bases[t, i], np.zeros(1), pose, np.zeros(1)) for t in range(T)]
+            fixed[:, i] = [base_change(bases[t, i], pose) for t in range(T)]
 
     rows: list[tuple[int, int, int, dict]] = []  # (step, AIR, constraint's rank, row): the report's order
     worst: dict[str, float] = {}
@@ -285,7 +285,7 @@ def validate(
             if m == 0 or path_base[i] is None or path_base[i][0] != k:
                 path_base[i] = (k, bases[step, i].copy())
             else:
-                dev = pose_change(bases[step, i], np.zeros(1), path_base[i][1], np.zeros(1))
+                dev = base_change(bases[step, i], path_base[i][1])
                 record("base_motion_in_toolpath", dev, BASE_TOLERANCE, "max", step, i, **where)
             x_s = laying_direction(waypoints[k], normals[k], m)
             v = roller_values(tf[step, i, -1], waypoints[k][m], normals[k][m], x_s, robot.roller_radius)
@@ -316,10 +316,11 @@ def validate(
     return Report(not violations, ordered, violations, checked)
 
 
-def validate_plan(plan, part, file: str = "plan") -> dict:
-    """The validator's report (FORMATS.md `report`) of a PlanData against its part (`file` names the plan
-    in errors). A waypoint label or a sequence that the part does not have is an InputError."""
+def resolve(plan, part, file: str = "plan") -> tuple[list[list[tuple[int, int] | None]], list[list[int]]]:
+    """A PlanData's waypoint labels as (tool-path row, m) per step and AIR, and its sequences as rows,
+    against the part; a label or a sequence the part does not have is an InputError naming `file`."""
     inst = part.instance
+    check_sequences(plan.sequences, inst, len(plan.airs), file, "sequences")
     waypoint_of = []
     for t, row in enumerate(plan.waypoints):
         out = []
@@ -329,16 +330,27 @@ def validate_plan(plan, part, file: str = "plan") -> dict:
                 continue
             pid, _, m = str(label).rpartition("/")
             k = inst.index.get(pid)
-            if k is None or not m.isdigit() or int(m) >= int(inst.n_waypoints[k]):
+            if k is None or not (m.isdigit() and m.isascii()) or int(m) >= int(inst.n_waypoints[k]):
                 raise InputError(file, f"steps[{t}].poses[{i}].waypoint", f"no such waypoint in {inst.name}", label)
             out.append((k, int(m)))
         waypoint_of.append(out)
+    return waypoint_of, [[inst.index[pid] for pid in seq] for seq in plan.sequences]
+
+
+def validate_plan(plan, part, file: str = "plan", model: PartModel | None = None) -> dict:
+    """The validator's report (FORMATS.md `report`) of a PlanData against its part (`file` names the plan
+    in errors; `model`: the part as measured, when already built). A waypoint label or a sequence that
+    the part does not have is an InputError."""
+    inst = part.instance
+    if inst.normals is None:
+        raise InputError(
+            file, "instance", f"{inst.name} has no normals: its waypoints cannot be checked", plan.instance
+        )
+    waypoint_of, sequences = resolve(plan, part, file)
     counts = inst.n_waypoints
     waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
     normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
     prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
-    check_sequences(plan.sequences, inst, len(plan.airs), file, "sequences")
-    sequences = [[inst.index[pid] for pid in seq] for seq in plan.sequences]
     due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences)
     fixed = [None if a.mobile else np.array([a.position[0], a.position[1], a.yaw]) for a in plan.airs]
     limits = Limits(deformation=tuple(plan.deformation))
@@ -351,7 +363,7 @@ def validate_plan(plan, part, file: str = "plan") -> dict:
         waypoints,
         normals,
         fixed,
-        PartModel.of(part),
+        model or PartModel.of(part),
         limits,
         list(inst.ids),
         plan.times,

@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+from fpjax.files import save_figure
 from fpjax.kinematics.fk import link_transforms  # noqa: E402
 from fpjax.kinematics.robots import Robot  # noqa: E402
 from fpjax.kinematics.spheres import world_centers  # noqa: E402
@@ -113,5 +114,5 @@ def plot_robot(robot: Robot, path: str, q=None, title: str | None = None, sphere
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)

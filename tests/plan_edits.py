@@ -98,20 +98,22 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> float:
-    """The distance from p [3] to triangle tri [3, 3], the reference way: the plane's foot if it falls
-    inside (barycentric coordinates), else the nearest of the three edges (clamped projections)."""
+    """The distance from p [3] to triangle tri [3, 3], the reference way: the nearest of the three edges
+    (clamped projections) and, if the plane's foot falls inside (barycentric coordinates), the plane's
+    distance. (Where the foot is inside, the plane is the nearer, so the minimum is the distance; the
+    edges keep it exact at a sliver's corner, where the plane's normal is ill-conditioned.)"""
     a, b, c = tri
+    best = np.inf
+    for u, v in ((a, b), (b, c), (c, a)):
+        t = np.clip((p - u) @ (v - u) / max((v - u) @ (v - u), 1e-300), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(p - (u + t * (v - u)))))
     n = np.cross(b - a, c - a)
     if np.linalg.norm(n) > 1e-15:
         n = n / np.linalg.norm(n)
         foot = p - ((p - a) @ n) * n
         areas = [np.cross(v - foot, w - foot) @ n for v, w in ((b, c), (c, a), (a, b))]
         if min(areas) >= 0 or max(areas) <= 0:
-            return float(abs((p - a) @ n))
-    best = np.inf
-    for u, v in ((a, b), (b, c), (c, a)):
-        t = np.clip((p - u) @ (v - u) / max((v - u) @ (v - u), 1e-300), 0.0, 1.0)
-        best = min(best, float(np.linalg.norm(p - (u + t * (v - u)))))
+            best = min(best, float(abs((p - a) @ n)))
     return best
 
 

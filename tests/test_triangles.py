@@ -5,7 +5,7 @@ tow bands as triangles, and the fixture's box-to-footprint distance (hand-worked
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from fpjax.planning.scene import band_triangles, sample_bands
@@ -19,6 +19,7 @@ point = st.tuples(coordinate, coordinate, coordinate).map(np.array)
 
 @settings(max_examples=300, deadline=None)
 @given(point, point, point, point)
+@example(np.array([0.0, 0, 1e-8]), np.array([1.75, 1, 1]), np.zeros(3), np.array([0.0, 0, 1e-8]))  # a sliver's corner
 def test_closest_point_is_the_reference_distance_away(p, a, b, c):
     q = closest_points(p, a, b, c)
     assert np.linalg.norm(q - p) == pytest.approx(point_triangle_distance(p, np.stack([a, b, c])), abs=1e-9)

@@ -121,6 +121,22 @@ def test_fixed_bases_plan_the_patch_completely_and_never_move(patch_fixed_plan):
     np.testing.assert_allclose(plan.bases[:, :, :2], np.broadcast_to(at, plan.bases[:, :, :2].shape))
 
 
+def write_patch_allocation(folder, airs: list[dict]) -> str:
+    """An allocation file of the patch (instance file patch.json in `folder`): one solution, the patch's
+    sequences, the AIRs `airs` (airs-file entries). Returns its path."""
+    alloc = {
+        "format": "fpjax-allocation/1",
+        "instance": "dome-patch",
+        "instance_file": "patch.json",
+        "airs": airs,
+        "objectives": ["makespan"],
+        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
+        "chosen": 0,
+    }
+    (folder / "a.json").write_text(json.dumps(alloc))
+    return str(folder / "a.json")
+
+
 def test_the_command_plans_the_whole_patch_feasibly(patch_plan, tmp_path, capsys):
     # `fpjax plan` on the patch's allocation (its instance file naming the dome's mesh): exit 0, every
     # waypoint planned, every constraint holds; the file validates on its own to the same report.
@@ -129,18 +145,9 @@ def test_the_command_plans_the_whole_patch_feasibly(patch_plan, tmp_path, capsys
     part, _, airs, _, planned_data = patch_plan
     part.mesh.export(tmp_path / "dome.stl")
     save_instance(part.instance, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")
-    alloc = {
-        "format": "fpjax-allocation/1",
-        "instance": "dome-patch",
-        "instance_file": "patch.json",
-        "airs": plan_to_json(planned_data)["airs"],
-        "objectives": ["makespan"],
-        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
-        "chosen": 0,
-    }
-    (tmp_path / "a.json").write_text(json.dumps(alloc))
+    alloc = write_patch_allocation(tmp_path, plan_to_json(planned_data)["airs"])
     out = tmp_path / "plan.json"
-    assert main(["plan", str(tmp_path / "a.json"), "--quiet", "-o", str(out)]) == 0
+    assert main(["plan", alloc, "--quiet", "-o", str(out)]) == 0
     assert "feasible: every constraint holds" in capsys.readouterr().out
     report = json.loads(out.read_text())["report"]
     assert report["feasible"] and report["unreached"] == [] and report["checked"]["complete"]
@@ -153,27 +160,13 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
     dome_part[1].export(tmp_path / "dome.stl")
     save_instance(inst, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")  # the part: the dome
-    alloc = {
-        "format": "fpjax-allocation/1",
-        "instance": "dome-patch",
-        "instance_file": "patch.json",
-        "airs": [
-            {
-                "name": f"air{i + 1}",
-                "speed": 0.1,
-                "transition_time": 19.72,
-                "idle_weight": 1.0,
-                "base": {"mobile": True},
-            }
-            for i in range(2)
-        ],
-        "objectives": ["makespan"],
-        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
-        "chosen": 0,
-    }
-    (tmp_path / "a.json").write_text(json.dumps(alloc))
+    airs = [
+        {"name": f"air{i + 1}", "speed": 0.1, "transition_time": 19.72, "idle_weight": 1.0, "base": {"mobile": True}}
+        for i in range(2)
+    ]
+    alloc = write_patch_allocation(tmp_path, airs)
     out = tmp_path / "plan.json"
-    assert main(["plan", str(tmp_path / "a.json"), "--quiet", "-o", str(out)]) == 1
+    assert main(["plan", alloc, "--quiet", "-o", str(out)]) == 1
     text = capsys.readouterr().out
     assert "unreached: AIR 1 tool-path L2-P13 waypoint 0" in text
     assert "NOT feasible" in text
@@ -191,17 +184,8 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
 def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsys):
     inst = patch_instance(dome_part)
     save_instance(inst, tmp_path / "patch.json")
-    alloc = {
-        "format": "fpjax-allocation/1",
-        "instance": "dome-patch",
-        "instance_file": "patch.json",
-        "airs": [{"base": {"mobile": True}}, {"base": {"mobile": True}}],
-        "objectives": ["makespan"],
-        "solutions": [{"objectives": {"makespan": 0.0}, "sequences": PATCH_SEQUENCES}],
-        "chosen": 0,
-    }
-    (tmp_path / "a.json").write_text(json.dumps(alloc))
-    assert main(["plan", str(tmp_path / "a.json"), "--solution", "3", "-o", str(tmp_path / "p.json")]) == 2
+    alloc = write_patch_allocation(tmp_path, [{"base": {"mobile": True}}, {"base": {"mobile": True}}])
+    assert main(["plan", alloc, "--solution", "3", "-o", str(tmp_path / "p.json")]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"fpjax: {tmp_path / 'a.json'}: solutions: --solution 3: the front has 1"
     assert main(["plan", str(tmp_path / "missing.json"), "-o", str(tmp_path / "p.json")]) == 2

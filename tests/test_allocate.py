@@ -16,7 +16,9 @@ from fpjax.files import dumps
 from fpjax.instance_file import save_instance
 from tests.instances import flat_panel, reference_objectives
 
-SMALL = Stage1Config(population=16, generations=6, chunk=3)
+# The default chunk (25 generations a call): `fpjax allocate --population 16 --generations 6` runs the
+# same compiled program (test_allocate_command_writes_the_file_and_table).
+SMALL = Stage1Config(population=16, generations=6)
 
 
 @pytest.fixture(scope="module")
@@ -50,9 +52,7 @@ def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
 
 def test_fixed_bases_and_reachability(panel):
     airs = identical_airs(2, transition_time=7.0, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
-    config = Stage1Config(
-        objectives=("makespan", "min_distance", "reachability"), population=16, generations=6, chunk=3
-    )
+    config = Stage1Config(objectives=("makespan", "min_distance", "reachability"), population=16, generations=6)
     result = allocate(panel, airs, config)
     sol = result.solutions[result.chosen]
     want = recompute(panel, airs, sol.sequences, fixed=True)
@@ -61,6 +61,7 @@ def test_fixed_bases_and_reachability(panel):
         allocate(panel, identical_airs(2), config)
 
 
+@pytest.mark.xdist_group("panel_fixed_bases")  # compiles the search test_allocate_with_fixed_bases_... reuses
 def test_reach_constraint_is_honoured_by_every_solution(panel):
     # AIR 0 may lay only the tool-paths left of x = 0.1, AIR 1 only those right of -0.1 (a band both may).
     # The shapes of test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach's command (a file's
@@ -90,17 +91,18 @@ def test_same_seed_same_file_and_no_recompilation(panel):
     assert dumps(allocation_to_json(again, "panel")) == first
     assert compiling.compiles == 0  # same shapes: every compiled function is reused
     with CompileTimer() as compiling:
-        other_seed = allocate(panel, airs, Stage1Config(population=16, generations=9, chunk=3, seed=5))
+        other_seed = allocate(panel, airs, Stage1Config(population=16, generations=9, seed=5))
     assert compiling.compiles == 0  # seed and budget are not compiled in, nor the front's size
     assert dumps(allocation_to_json(other_seed, "panel")) != first
 
 
 def test_recorded_fronts(panel):
-    # SMALL's shapes (recording is not compiled in): no compilation of its own. A front larger than the
-    # capacity keeps its least crowded members (test_nsga2's front_record test).
-    config = dataclasses.replace(SMALL, record_fronts=True)
+    # SMALL's shapes (recording and the budget are not compiled in): no compilation of its own. 30
+    # generations: two chunks' records (25 and 5) joined. A front larger than the capacity keeps its
+    # least crowded members (test_nsga2's front_record test).
+    config = dataclasses.replace(SMALL, record_fronts=True, generations=30)
     result = allocate(panel, identical_airs(2, transition_time=10.0), config)
-    assert result.history.shape == (6, 16, 3) and result.history_mask.shape == (6, 16)  # min(population, 64)
+    assert result.history.shape == (30, 16, 3) and result.history_mask.shape == (30, 16)  # min(population, 64)
     assert result.history_mask.any(axis=1).all()
     # The last generation's record is the final population's front: its best makespan is the result's.
     best = min(s.objectives["makespan"] for s in result.solutions)
@@ -149,6 +151,7 @@ def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):
     assert data["run"]["seed"] == 0 and "seconds" not in data["run"]
 
 
+@pytest.mark.xdist_group("panel_fixed_bases")  # test_reach_constraint_...'s compiled search, on the same worker
 def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsys, panel):
     from fpjax.kinematics.reach import fixed_base_reach
     from fpjax.kinematics.robots import load_robot
@@ -256,8 +259,8 @@ from tests.instances import hand_instance, hand_airs
 assert len(jax.devices()) == 2
 assert runs_sharding(3) is None and len(runs_sharding(4).device_set) == 2
 problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
-spread, (h, m), _ = run_nsga2(problem, config, (0, 1))
-print(len(spread.objectives.sharding.device_set))
+spread, (h, m), timing = run_nsga2(problem, config, (0, 1))
+print(len(spread.objectives.sharding.device_set), timing["compiles"])  # _init, then one _chunk for both chunks
 arrays = dict(objectives=spread.objectives, perm=spread.population.perm, h=h, m=m)
 np.savez(sys.argv[1], **{k: np.asarray(v) for k, v in arrays.items() if v is not None})  # fronts: when recorded
 """
@@ -282,7 +285,7 @@ def test_independent_runs_spread_over_two_devices_give_the_same_results(tmp_path
     args = [sys.executable, "-c", SPREAD_SCRIPT, str(saved)]
     out = subprocess.run(args, env=env, cwd=root, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["2"]
+    assert out.stdout.split() == ["2", "2"]
     problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
     alone, (h, m), _ = run_nsga2(problem, config, (0, 1))
     assert len(alone.objectives.sharding.device_set) == 1

@@ -70,13 +70,16 @@ def moment(until: float, seed: int) -> float:
 
 @pytest.fixture(scope="module")
 def patch_files(patch_plan, tmp_path_factory):
-    """The patch's instance file, an allocation of it and a plan of it (tests/test_fuzz.py's documents)."""
+    """The patch's instance file (naming the dome's mesh, as the session's patch plan has it: the plan's
+    kernels are the ones compiled for it), an allocation of it and a plan of it (tests/test_fuzz.py's
+    documents)."""
     from fpjax.plan_file import plan_to_json
     from tests.test_fuzz import allocation_document
 
     part, _, airs, _, plan = patch_plan
     folder = tmp_path_factory.mktemp("kill")
-    save_instance(part.instance, folder / "patch.json")
+    part.mesh.export(folder / "dome.stl")
+    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
     (folder / "allocation.json").write_text(json.dumps(allocation_document(part, airs)))
     (folder / "plan.json").write_text(json.dumps({**plan_to_json(plan), "instance_file": "patch.json"}))
     return folder
@@ -103,9 +106,14 @@ def check_kills(args, out: Path, before: bytes, seed: int) -> tuple[int, bytes]:
 
 
 def test_allocate_killed_leaves_the_old_file_or_the_new_one(patch_files):
+    # The panel's search of tests/test_allocate.py's command (its shapes: one compiled program for both).
+    from tests.instances import flat_panel
+
+    save_instance(flat_panel(), patch_files / "panel.json")
     out = patch_files / "a.json"
     before = (patch_files / "allocation.json").read_bytes()  # an earlier allocation, which a kill must not lose
-    args = ["-m", "fpjax.cli", "allocate", str(patch_files / "patch.json"), "--population", "8", "--generations", "4"]
+    args = ["-m", "fpjax.cli", "allocate", str(patch_files / "panel.json"), "--airs", "2", "--population", "16"]
+    args += ["--generations", "6", "--transition", "10", "--quiet"]
     assert check_kills([*args, "-o", str(out)], out, before, seed=0)[0] == 2
 
 

@@ -192,3 +192,34 @@ def test_closed_form_guesses_lay_every_waypoint_on_their_branch_within_the_limit
         assert abs(T[:3, 1] @ d[0]) < 1e-9
     gaps = [np.max(np.abs(q - q_prev)) for q in guesses]
     assert gaps[0] == min(gaps)
+
+
+def test_kernels_read_the_footprint_padded_to_a_bucket_with_the_same_values(problem):
+    # The footprint is a kernel argument padded with copies of its first half-plane to a multiple of
+    # FOOTPRINT_ROWS rows: hulls of 4 and of 200 edges give one shape, and the fixture row is the
+    # unpadded one, computed here in numpy (the box's corners past each edge, CLEARANCE_MARGIN).
+    import dataclasses
+
+    from fpjax.planning.problem import FOOTPRINT_ROWS, scene_arguments
+    from fpjax.planning.scene import base_corners
+
+    h = np.asarray(problem.scene.footprint)
+    assert len(h) == 4
+    fields = scene_arguments(problem.scene)
+    assert fields[2].shape == (FOOTPRINT_ROWS, 3) and np.array_equal(
+        np.asarray(fields[2])[len(h) :], np.tile(h[0], (FOOTPRINT_ROWS - len(h), 1))
+    )
+    angles = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    disc = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(200)])
+    assert scene_arguments(dataclasses.replace(problem.scene, footprint=footprint_halfplanes(disc)))[2].shape == (
+        FOOTPRINT_ROWS,
+        3,
+    )
+    padded = problem.with_fields(fields)
+    corners = base_corners(problem.robot.base_size)
+    for x in ([1.2, 0.0, 0.3], [1.9, 0.1, 1.0], [3.0, 0.5, -2.0]):
+        c, s = np.cos(x[2]), np.sin(x[2])
+        past = (np.asarray(x[:2]) + corners @ np.array([[c, s], [-s, c]])) @ h[:, :2].T - h[:, 2]
+        want = CLEARANCE_MARGIN - past.min(axis=0).max()
+        assert float(padded._footprint(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)
+        assert float(problem._footprint(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)

@@ -73,8 +73,9 @@ def scene_colours(path) -> int:
     return len(np.unique(scene_of(path).reshape(-1, 3), axis=0))
 
 
-def screenshot(url: str, path, profile, timeout: float = 120.0) -> str:
-    """Open `url` in headless chromium, wait for the viewer's panel, save a PNG; returns the page's text."""
+def screenshot(url: str, path, profile, drawn, timeout: float = 120.0) -> str:
+    """Open `url` in headless chromium, wait for the viewer's panel, then save a PNG every second until
+    `drawn(path)` is true or `timeout` s have passed; returns the page's text."""
     command = [
         CHROMIUM,
         "--headless",
@@ -101,18 +102,32 @@ def screenshot(url: str, path, profile, timeout: float = 120.0) -> str:
             assert time.monotonic() < deadline, f"the panel never showed {READY!r}; the page read: {text[:300]!r}"
             time.sleep(0.5)
             text = page.call("Runtime.evaluate", expression="document.body.innerText")["result"].get("value", "")
-        # The scene's messages came before the panel's last; the renderer (WebGL in software) may need
-        # seconds more when the machine is busy: shoot until the scene is drawn or the deadline passes.
+        # The scene's messages came before the panel's last; the renderer (WebGL in software) draws
+        # the meshes over several frames, seconds apart when the machine is busy (the part shaded
+        # before the AIRs): shoot until the whole scene is drawn or the deadline passes.
         while True:
             page.call("Runtime.evaluate", expression="new Promise(r => setTimeout(r, 1000))", awaitPromise=True)
             path.write_bytes(base64.b64decode(page.call("Page.captureScreenshot", format="png")["data"]))
-            if scene_colours(path) > SHADED or time.monotonic() > deadline:
+            if drawn(path) or time.monotonic() > deadline:
                 break
         page.socket.close()
         return text
     finally:
         browser.terminate()
         browser.wait(timeout=30)
+
+
+def air_pixels(path) -> tuple[int, int]:
+    """Pixels of the scene in air1's colour (tab:blue, shaded) and in air2's (tab:orange)."""
+    scene = scene_of(path)
+    r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
+    blue = (b > 120) & (b > r + 60) & (b > g + 20)
+    orange = (r > 180) & (r > g + 60) & (g > b + 40)
+    return int(blue.sum()), int(orange.sum())
+
+
+def whole_scene(path) -> bool:
+    return scene_colours(path) > SHADED and min(air_pixels(path)) > 500
 
 
 def test_page_shows_the_scene(tmp_path, dome_part):
@@ -124,13 +139,10 @@ def test_page_shows_the_scene(tmp_path, dome_part):
     try:
         viewer.set_time(30.0)
         shot = tmp_path / "viewer.png"
-        text = screenshot(viewer.url, shot, tmp_path / "profile")
+        text = screenshot(viewer.url, shot, tmp_path / "profile", whole_scene)
     finally:
         viewer.stop()
     assert "t = 30.0 s of 960.3 s (makespan of #1)" in text
-    scene = scene_of(shot)
-    r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
     assert scene_colours(shot) > SHADED
-    blue = (b > 120) & (b > r + 60) & (b > g + 20)  # air1's base and head (tab:blue, shaded)
-    orange = (r > 180) & (r > g + 60) & (g > b + 40)  # air2's (tab:orange)
-    assert blue.sum() > 500 and orange.sum() > 500, (blue.sum(), orange.sum())
+    blue, orange = air_pixels(shot)  # each AIR's base and head
+    assert blue > 500 and orange > 500, (blue, orange)

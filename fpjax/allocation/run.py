@@ -128,6 +128,10 @@ def run_nsga2(
     static = config.compiled()
     with CompileTimer() as compiling:
         state = _init(problem, keys, static)
+        if sharding is not None:
+            # _init's generation counter comes out replicated, _chunk's split over the runs: one layout
+            # for both, so that the second chunk reuses the first one's compiled program.
+            state = jax.device_put(state, sharding)
         while done < config.generations:
             state, (front, mask) = _chunk(state, problem, total, static)
             n_new = min(config.chunk, config.generations - done)

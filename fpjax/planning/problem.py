@@ -145,9 +145,10 @@ class StepProblem:
         return self._link_transforms(x, base_z)
 
     def with_fields(self, fields) -> StepProblem:
-        """The same problem reading its distance fields (part, obstacles) from `fields`: inside a jitted
-        function they are then arguments, not constants compiled into the program."""
-        scene = dataclasses.replace(self.scene, part_field=fields[0], obstacle_field=fields[1])
+        """The same problem reading its distance fields (part, obstacles) and its footprint's half-planes
+        from `fields` (`scene_arguments`): inside a jitted function they are then arguments, not
+        constants compiled into the program."""
+        scene = dataclasses.replace(self.scene, part_field=fields[0], obstacle_field=fields[1], footprint=fields[2])
         out = dataclasses.replace(self, scene=scene)
         for name in ("arm", "_link_transforms"):  # cached once, shared: neither reads the fields
             out.__dict__[name] = getattr(self, name)
@@ -251,15 +252,31 @@ class StepProblem:
         return lower, upper
 
 
+FOOTPRINT_ROWS = 256  # the footprint's half-planes are padded to a multiple of this many rows
+
+
+def scene_arguments(scene) -> tuple:
+    """What a kernel reads of the scene, as its arguments: (part field, obstacle field or None, [F', 3]
+    footprint half-planes, padded with copies of the first to F' a multiple of FOOTPRINT_ROWS: a copy
+    changes no maximum over the edges, and parts whose hulls differ in their number of edges share
+    one compiled kernel)."""
+    h = np.asarray(scene.footprint, np.float64)
+    rows = -(-len(h) // FOOTPRINT_ROWS) * FOOTPRINT_ROWS
+    footprint = jnp.asarray(np.concatenate([h, np.repeat(h[:1], rows - len(h), axis=0)]))
+    return scene.part_field, scene.obstacle_field, footprint
+
+
 def jit_with_fields(problem: StepProblem, fn):
-    """`jax.jit` of fn(problem, *args) that passes the problem's distance fields as arguments: compiled
-    in as constants (the dome's 1 cm field is 26 MB) they made every cached kernel tens of megabytes,
-    read back in 4.6 s instead of 0.6 s."""
+    """`jax.jit` of fn(problem, *args) that passes what the problem reads of its scene as arguments
+    (`scene_arguments`): compiled in as constants, the distance fields (the dome's 1 cm field is 26 MB)
+    made every cached kernel tens of megabytes, read back in 4.6 s instead of 0.6 s, and the footprint
+    made the kernels of one part and robot differ whenever the part's points did (a mesh read back from
+    its STL file), so none was read from the compilation cache."""
 
     def kernel(fields, *args):
         return fn(problem.with_fields(fields), *args)
 
     kernel.__name__ = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__", "kernel")
     compiled = jax.jit(kernel)
-    fields = (problem.scene.part_field, problem.scene.obstacle_field)
+    fields = scene_arguments(problem.scene)
     return lambda *args: compiled(fields, *args)

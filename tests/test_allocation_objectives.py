@@ -22,9 +22,14 @@ ALL = ("makespan", "min_distance", "consecutive_distance")
 ALL_FIXED = ALL + ("reachability",)
 
 
+# Jitted, as Stage 1 computes them: one program per problem's shapes, where calling them op by op
+# compiled over a hundred small ones.
+jitted_values = jax.jit(objective_values, static_argnames="names")
+
+
 def values(problem, perm, counts, names):
     chrom = Chromosome(jnp.asarray(perm, jnp.int32), jnp.asarray(counts, jnp.int32))
-    return {k: float(v) for k, v in objective_values(problem, chrom, names).items()}
+    return {k: float(v) for k, v in jitted_values(problem, chrom, tuple(names)).items()}
 
 
 def test_hand_worked_two_airs_three_toolpaths():

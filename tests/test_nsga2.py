@@ -52,12 +52,20 @@ def test_ranks_match_brute_force(pts):
     assert got == ref_ranks(pts)
 
 
+@jax.jit
+def rank_and_crowding(f):
+    """Jitted, as a generation computes them: one program per number of points, where calling them
+    op by op compiled some twenty small ones."""
+    rank = nsga2.nondominated_rank(f)
+    return rank, nsga2.crowding_distance(f, rank)
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.lists(st.tuples(st.floats(0, 1, width=32), st.floats(0, 1, width=32)), min_size=1, max_size=25, unique=True))
 def test_crowding_matches_reference(pts):
     f = jnp.asarray(pts, jnp.float32)
-    rank = nsga2.nondominated_rank(f)
-    got = np.asarray(nsga2.crowding_distance(f, rank))
+    rank, got = rank_and_crowding(f)
+    got = np.asarray(got)
     want = np.array(ref_crowding([tuple(map(float, p)) for p in np.asarray(f)], rank.tolist()))
     finite = np.isfinite(want)
     assert (np.isfinite(got) == finite).all()

@@ -206,15 +206,12 @@ def test_kernels_read_the_footprint_padded_to_a_bucket_with_the_same_values(prob
     h = np.asarray(problem.scene.footprint)
     assert len(h) == 4
     fields = scene_arguments(problem.scene)
-    assert fields[2].shape == (FOOTPRINT_ROWS, 3) and np.array_equal(
-        np.asarray(fields[2])[len(h) :], np.tile(h[0], (FOOTPRINT_ROWS - len(h), 1))
-    )
+    assert fields[2].shape == (FOOTPRINT_ROWS, 3)
+    assert np.array_equal(np.asarray(fields[2])[len(h) :], np.tile(h[0], (FOOTPRINT_ROWS - len(h), 1)))
     angles = np.linspace(0, 2 * np.pi, 200, endpoint=False)
     disc = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(200)])
-    assert scene_arguments(dataclasses.replace(problem.scene, footprint=footprint_halfplanes(disc)))[2].shape == (
-        FOOTPRINT_ROWS,
-        3,
-    )
+    round_scene = dataclasses.replace(problem.scene, footprint=footprint_halfplanes(disc))
+    assert scene_arguments(round_scene)[2].shape == (FOOTPRINT_ROWS, 3)
     padded = problem.with_fields(fields)
     corners = base_corners(problem.robot.base_size)
     for x in ([1.2, 0.0, 0.3], [1.9, 0.1, 1.0], [3.0, 0.5, -2.0]):

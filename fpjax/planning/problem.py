@@ -268,10 +268,10 @@ def scene_arguments(scene) -> tuple:
 
 def jit_with_fields(problem: StepProblem, fn):
     """`jax.jit` of fn(problem, *args) that passes what the problem reads of its scene as arguments
-    (`scene_arguments`): compiled in as constants, the distance fields (the dome's 1 cm field is 26 MB)
-    made every cached kernel tens of megabytes, read back in 4.6 s instead of 0.6 s, and the footprint
-    made the kernels of one part and robot differ whenever the part's points did (a mesh read back from
-    its STL file), so none was read from the compilation cache."""
+    (`scene_arguments`), not as constants compiled in: the distance fields would make every cached
+    kernel tens of megabytes (the dome's 1 cm field is 26 MB), and the footprint would make the kernels
+    of one part and robot differ with the part's points (a mesh read back from its STL has other hull
+    edges), so that none is read back from the compilation cache."""
 
     def kernel(fields, *args):
         return fn(problem.with_fields(fields), *args)

@@ -40,6 +40,12 @@ def flat_panel():
     return build_instance("panel", out)
 
 
+# `fpjax allocate PANEL.json` arguments of a small search of flat_panel(): tests/test_allocate.py's command
+# and tests/test_kill.py's killed runs use them, and so share one compiled search (Stage1Config(population=16,
+# generations=6) with identical_airs(2, transition_time=10.0) in Python).
+PANEL_SEARCH_ARGS = ["--airs", "2", "--population", "16", "--generations", "6", "--transition", "10"]
+
+
 def reference_objectives(instance, airs, seqs, fixed):
     """tests/reference_allocation's objectives for tool-path indices `seqs` (one list per AIR), with
     dt as MODEL.md defines it (the instance's time_step, else the median chord over the fastest speed)."""

@@ -14,10 +14,10 @@ from fpjax.compile_timer import CompileTimer
 from fpjax.config import AIRSpec, Stage1Config, identical_airs
 from fpjax.files import dumps
 from fpjax.instance_file import save_instance
-from tests.instances import flat_panel, reference_objectives
+from tests.instances import PANEL_SEARCH_ARGS, flat_panel, reference_objectives
 
-# The default chunk (25 generations a call): `fpjax allocate --population 16 --generations 6` runs the
-# same compiled program (test_allocate_command_writes_the_file_and_table).
+# The default chunk (25 generations a call): the command's PANEL_SEARCH_ARGS run the same compiled
+# program (test_allocate_command_writes_the_file_and_table).
 SMALL = Stage1Config(population=16, generations=6)
 
 
@@ -113,26 +113,7 @@ def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):
     part = tmp_path / "panel.json"
     save_instance(panel, part)
     out = tmp_path / "out" / "alloc.json"
-    assert (
-        main(
-            [
-                "allocate",
-                str(part),
-                "--airs",
-                "2",
-                "--population",
-                "16",
-                "--generations",
-                "6",
-                "--transition",
-                "10",
-                "--quiet",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    assert main(["allocate", str(part), *PANEL_SEARCH_ARGS, "--quiet", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert (
         "panel: 2 AIRs, objectives makespan, min_distance, consecutive_distance; population 16, 6 generations, seed 0"

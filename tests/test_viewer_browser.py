@@ -60,6 +60,7 @@ def _page_socket(profile, deadline: float) -> str:
 
 
 SHADED = 2000  # colours in a rendered scene (shading); a blank page or a bare panel has a few dozen
+AIR_PIXELS = 500  # pixels of an AIR's colour once its base and head are drawn
 
 
 def scene_of(path) -> np.ndarray:
@@ -127,7 +128,7 @@ def air_pixels(path) -> tuple[int, int]:
 
 
 def whole_scene(path) -> bool:
-    return scene_colours(path) > SHADED and min(air_pixels(path)) > 500
+    return scene_colours(path) > SHADED and min(air_pixels(path)) > AIR_PIXELS
 
 
 def test_page_shows_the_scene(tmp_path, dome_part):
@@ -145,4 +146,4 @@ def test_page_shows_the_scene(tmp_path, dome_part):
     assert "t = 30.0 s of 960.3 s (makespan of #1)" in text
     assert scene_colours(shot) > SHADED
     blue, orange = air_pixels(shot)  # each AIR's base and head
-    assert blue > 500 and orange > 500, (blue, orange)
+    assert blue > AIR_PIXELS and orange > AIR_PIXELS, (blue, orange)

@@ -2,8 +2,8 @@
 start to the very write of a file, leave each file either as it was before or complete as the run writes
 it, never part of one; and the study, run again, resumes and ends with the files of a run never killed.
 
-The moments: "during the write" (the moment the writer's temporary file appears beside its target,
-polled every half millisecond), and a random one (seeded) before it."""
+The moments: "during the write" (the writer's temporary file complete, the rename onto its target
+about to happen: WRITE_KILLER), and a random one (seeded) before it."""
 
 from __future__ import annotations
 
@@ -44,23 +44,39 @@ def whole_run(args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
+# `python -c WRITE_KILLER WATCH -m MODULE ARG...` runs the command, but the rename that would put WATCH in
+# place (fpjax.files.write_bytes_atomic's os.replace) SIGKILLs the process instead: the moment a write is
+# closest to done, its temporary file complete and the target not yet replaced. A kill at a time read by
+# polling for that temporary file missed it when the write was quicker than the poll.
+WRITE_KILLER = """
+import os, runpy, signal, sys
+watch, module = os.path.abspath(sys.argv[1]), sys.argv[3]
+replace = os.replace
+
+
+def replace_or_die(src, dst, *args, **kwargs):
+    if os.path.abspath(os.fspath(dst)) == watch:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return replace(src, dst, *args, **kwargs)
+
+
+os.replace = replace_or_die
+sys.argv = [module, *sys.argv[4:]]
+runpy.run_module(module, run_name="__main__", alter_sys=True)
+"""
+
+
 def killed(args: list[str], delay: float | None, watch: Path | None = None) -> tuple[bool, float]:
-    """Run `args` and SIGKILL it after `delay` seconds, or (`delay` None) as soon as a temporary file of
-    `watch` (the writers' `.NAME.*.tmp`) appears. Returns whether it was killed before it ended, and when."""
-    proc = start(args)
+    """Run `args` (-m MODULE ARG...) and SIGKILL it after `delay` seconds, or (`delay` None) at its write of
+    `watch` (WRITE_KILLER). Returns whether it was killed before it ended, and when (s from its start)."""
     t0 = time.perf_counter()
-    while proc.poll() is None:
-        if delay is not None and time.perf_counter() - t0 >= delay:
-            break
-        if delay is None and any(watch.parent.glob(f".{watch.name}.*.tmp")):
-            break
-        time.sleep(0.0005)
-    at = time.perf_counter() - t0
-    ended = proc.poll() is not None
-    if not ended:
+    proc = start(args if delay is not None else ["-c", WRITE_KILLER, str(watch), *args])
+    try:
+        proc.wait(timeout=delay)
+    except subprocess.TimeoutExpired:
         proc.send_signal(signal.SIGKILL)
     proc.communicate()
-    return not ended, at
+    return proc.returncode == -signal.SIGKILL, time.perf_counter() - t0
 
 
 def moment(until: float, seed: int) -> float:
@@ -106,14 +122,13 @@ def check_kills(args, out: Path, before: bytes, seed: int) -> tuple[int, bytes]:
 
 
 def test_allocate_killed_leaves_the_old_file_or_the_new_one(patch_files):
-    # The panel's search of tests/test_allocate.py's command (its shapes: one compiled program for both).
-    from tests.instances import flat_panel
+    # The panel's search of tests/test_allocate.py's command (PANEL_SEARCH_ARGS: one compiled program for both).
+    from tests.instances import PANEL_SEARCH_ARGS, flat_panel
 
     save_instance(flat_panel(), patch_files / "panel.json")
     out = patch_files / "a.json"
     before = (patch_files / "allocation.json").read_bytes()  # an earlier allocation, which a kill must not lose
-    args = ["-m", "fpjax.cli", "allocate", str(patch_files / "panel.json"), "--airs", "2", "--population", "16"]
-    args += ["--generations", "6", "--transition", "10", "--quiet"]
+    args = ["-m", "fpjax.cli", "allocate", str(patch_files / "panel.json"), *PANEL_SEARCH_ARGS, "--quiet"]
     assert check_kills([*args, "-o", str(out)], out, before, seed=0)[0] == 2
 
 

@@ -1,11 +1,12 @@
-"""Stage 2 on the dome with 2 mobile AIRs: the whole plan's wall time and compile time, and the per-step
-solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP (the fmincon analogue) on the
-same per-step problems, same starts, same jitted functions and Jacobians for SLSQP.
+"""Stage 2 on a built-in part (the dome by default) with 2 mobile AIRs: the whole plan's wall time and
+compile time, the plan's quality (base moves, the largest joint change between consecutive waypoints of a
+tool-path), and the per-step solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP
+(the fmincon analogue) on the same per-step problems, same starts, same jitted functions and Jacobians.
 
-    python benchmarks/stage2.py [--allocation ALLOC.json] [--steps 100]
+    python benchmarks/stage2.py [--part dome|curved] [--robot URDF] [--allocation ALLOC.json] [--steps 100]
 
 Without --allocation, Stage 1 runs first (population 200, 500 generations, seed 0: what `fpjax allocate
-dome --airs 2` does) and its chosen solution is planned.
+PART --airs 2` does) and its chosen solution is planned.
 """
 
 from __future__ import annotations
@@ -78,6 +79,30 @@ def step_problems(planner: Planner, result, count: int):
     return [out[p] for p in pick]
 
 
+def plan_quality(result) -> dict:
+    """What a plan costs the cell: `base_moves` (steps at which some base pose changed), `base_travel` (m, the
+    bases' summed planar travel), `joint_step` (rad, the largest change of any joint between an AIR's
+    consecutive waypoints of one tool-path: Eq. 13's quantity) and `joint_step_p95` (its 95th percentile)."""
+    steps = []
+    for i in range(result.bases.shape[1]):
+        last = None  # (tool-path, waypoint, joints) of the AIR's previous waypoint
+        for t, row in enumerate(result.waypoint_of):
+            if row[i] is None:
+                continue
+            k, m = row[i]
+            if last is not None and last[0] == k and last[1] == m - 1:
+                d = result.joints[t, i] - last[2]
+                steps.append(float(np.max(np.abs(np.arctan2(np.sin(d), np.cos(d))))))
+            last = (k, m, result.joints[t, i])
+    travel = float(np.sum(np.linalg.norm(np.diff(result.bases[:, :, :2], axis=0), axis=-1)))
+    return {
+        "base_moves": result.base_moves,
+        "base_travel": travel,
+        "joint_step": max(steps, default=0.0),
+        "joint_step_p95": float(np.percentile(steps, 95)) if steps else 0.0,
+    }
+
+
 def slsqp_solver(planner: Planner):
     p = planner.problem
     g, h = jax.jit(p.inequality), jax.jit(p.equality)
@@ -107,21 +132,24 @@ def slsqp_solver(planner: Planner):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", default="dome", choices=["dome", "curved"])
     ap.add_argument("--allocation")
+    ap.add_argument("--robot", default="fpjax-6dof", help="built-in robot or URDF file (its spheres beside it)")
     ap.add_argument("--steps", type=int, default=100, help="per-step problems compared with SLSQP (100)")
     args = ap.parse_args(argv)
-    part = open_part("dome")
+    part = open_part(args.part)
     airs, sequences = chosen_sequences(part, args.allocation)
-    robot = load_robot()
+    robot = load_robot(args.robot)
     t0 = time.perf_counter()
     planner = Planner(part.instance, part.mesh, robot)
     t_scene = time.perf_counter() - t0
     first = planner.plan(airs, sequences)
     second = planner.plan(airs, sequences)  # the same plan again: compiled
-    report = validate_plan(plan_data(second, planner, airs, "dome", None, "benchmark"), part)
+    report = validate_plan(plan_data(second, planner, airs, args.part, None, "benchmark"), part)
     n_steps = len(second.waypoint_of)
     print(
-        f"dome, 2 mobile AIRs: {n_steps} steps, {second.placements} base placements, {len(second.failures)} unreached waypoints"
+        f"{args.part}, {len(airs)} AIRs of {robot.name}: {n_steps} steps, {second.placements} base placements, "
+        f"{len(second.failures)} unreached waypoints"
     )
     print(f"scene (sampled part, distance field): {t_scene:.1f} s")
     print(
@@ -131,6 +159,12 @@ def main(argv=None) -> int:
     print(
         f"validator: feasible {report['feasible']}, worst position error {report['worst']['position_error']:.2e} m, "
         f"closest AIRs {report['worst']['air_clearance']:.3f} m"
+    )
+
+    q = plan_quality(second)
+    print(
+        f"plan: {q['base_moves']} base moves, bases' travel {q['base_travel']:.2f} m, largest joint change between "
+        f"consecutive waypoints {q['joint_step']:.4f} rad (95th percentile {q['joint_step_p95']:.4f})"
     )
 
     problems = step_problems(planner, second, args.steps)

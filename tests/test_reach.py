@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fpjax.instance import ToolPath, build_instance
-from fpjax.kinematics.arm_ik import roller_solutions
+from fpjax.kinematics.arm_ik import closed_form_solutions
 from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.reach import (
     REACH_FRACTION,
@@ -135,7 +135,7 @@ def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(rob
     n = np.cos(phi) * minus_z - np.sin(phi) * np.cross(y, minus_z)
     frames = np.stack([centre, n, np.cross(y, n)], axis=1)
     for i in range(len(q)):
-        sols, _ = roller_solutions(arm, frames[i], phi[i])
+        sols, _ = closed_form_solutions(arm, frames[i], phi[i])
         sols = sols.reshape(-1, chain.dof)
         gap = np.abs(np.angle(np.exp(1j * (sols - q[i])))).max(axis=1)
         assert gap.min() < 1e-6

@@ -25,14 +25,13 @@ def _wrap(a):
     return np.arctan2(np.sin(a), np.cos(a))
 
 
-def roller_solutions(arm: ArmReach, frames, pitches) -> tuple[np.ndarray, np.ndarray]:
+def closed_form_solutions(arm: ArmReach, frames, pitches) -> tuple[np.ndarray, np.ndarray]:
     """([..., P, 16, 6] joint angles, [..., P] shoulder-to-wrist distance) putting the roller's centre
     on each frame's centre (`frames` [..., 3, 3]: centre, n, e as `arc_frames` makes them, in the
     base_top frame) with -z_R = cos(phi) n + sin(phi) e and y_R = +-(n x e), for each pitch phi of
     `pitches` [P]: the 16 solutions of each pitch, every combination of the four choices above. Joint limits are not applied; where the wrist is out of the arm's
-    stretch or fold (see the distance) the elbow is put at its nearest possible bend."""
-    if abs(arm.shoulder[0]) > 1e-9 or abs(arm.shoulder[1]) > 1e-9:
-        raise ValueError("closed-form IK needs the shoulder on joint 1's axis")
+    stretch or fold (see the distance) the elbow is put at its nearest possible bend. Whether an arm is
+    built so (`kinematics.ik.closed_form_fits`) is checked, not assumed, by `kinematics.ik.roller_solutions`."""
     frames = np.asarray(frames, np.float64)[..., None, :, :]  # [..., 1, 3, 3]
     phi = np.asarray(pitches, np.float64)[:, None]  # [P, 1]
     centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]

@@ -23,6 +23,7 @@ from fpjax.kinematics.urdf import Shape, parse_urdf
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 BUILTIN = ("fpjax-6dof",)
 ROOT, TIP = "base_top", "roller"
+ARM_DOF = 6
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,14 @@ def _one_shape(file: str, collisions: dict[str, list[Shape]], link: str, kind: s
 
 def robot_from_urdf(text: str, sphere_model: SphereModel, source: str = "<urdf>", spheres_file: str = "") -> Robot:
     model = parse_urdf(text, source, ROOT, TIP)
+    kinds = [model.chain.joint_types[j] for j in model.chain.movable]
+    if kinds != ["revolute"] * ARM_DOF:
+        raise InputError(
+            source,
+            f"joints from '{ROOT}' to '{TIP}'",
+            f"fpjax plans arms of {ARM_DOF} revolute joints (a serial 6R arm), got",
+            ", ".join(f"{name} ({kind})" for name, kind in zip(model.chain.dof_names, kinds)) or "none",
+        )
     roller = _one_shape(source, model.collisions, TIP, "cylinder")
     # The roller's axis (the cylinder's z) must be the roller frame's y: the orientation constraints read y_R.
     axis = roller.origin[:3, 2]

@@ -2,8 +2,8 @@
 
 Order of candidates, first success wins:
 1. the previous base pose (no base motion), from the previous joints, the reaching guesses and the
-   closed-form inverse kinematics of the tool-path (`ik_guesses`; for a fixed base before the reaching
-   guesses);
+   inverse kinematics of the tool-path (`ik_guesses`; for a fixed base, and for an arm not built like
+   fpjax-6dof, before the reaching guesses);
 2. a global search with evosax's CMA-ES over base pose and joints (fitness: the base motion of Eq. 14
    plus a large penalty on the squared constraint violations at the first waypoint), started at the
    previous base and, as a second run, at a base straight out from the waypoint; its best few
@@ -23,13 +23,15 @@ other AIRs move on meanwhile; each step re-solves against their poses at that st
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from itertools import chain
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
 
-from fpjax.kinematics.arm_ik import roller_solutions
+from fpjax.kinematics.ik import roller_solutions
 from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
 from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
@@ -117,7 +119,7 @@ IK_MARGIN = np.radians(1.0)  # inside the joint limits
 
 def ik_guesses(problem: StepProblem, base, base_z, frames, q_prev) -> list[np.ndarray]:
     """Up to `IK_GUESSES` joint vectors that lay a tool-path's first waypoint exactly from `base`
-    (closed-form inverse kinematics, kinematics/arm_ik.py, over sampled pitches), each from a family of
+    (inverse kinematics, kinematics/ik.py, over sampled pitches), each from a family of
     solutions (elbow, arm turned back, wrist bend, roller axis) that stays within the joint limits at
     every waypoint of the tool-path, so that following it on does not have to change branch: first the
     one nearest `q_prev`, then those farthest inside the limits of joints 2, 3 and 5 along the path.
@@ -227,20 +229,35 @@ class BasePlacer:
         full_lower, full_upper = self.problem.bounds(base, base_free=False)
         params = s.params(wp[0], nm[0], dr[0], q_prev, base, base_z, others)
         q_start = x[N_BASE : N_BASE + N_JOINTS]
-        guesses = arm_guesses(self.problem, base, base_z, wp[0], nm[0], q_start)
-        exact = ik_guesses(self.problem, base, base_z, frames, q_start)
-        # A fixed base has no other candidate: its exact solutions first. A mobile one tries them last
-        # (measured: first, they made the dome's compiled plan 82 s instead of 69 s, in failed path checks).
-        guesses = guesses[:1] + exact + guesses[1:] if ik_first else guesses + exact
-        starts = [np.concatenate([base, q, [1.0]]) for q in guesses]
+        # The reaching guesses are planar inverse kinematics of an arm built like fpjax-6dof: for any other
+        # arm they are rough, and its exact solutions go first too.
+        ik_first = ik_first or not problem.arm.closed_form
+        guesses = [np.concatenate([base, q, [1.0]]) for q in arm_guesses(problem, base, base_z, wp[0], nm[0], q_start)]
+
+        @cache
+        def exact() -> list[np.ndarray]:
+            return [np.concatenate([base, q, [1.0]]) for q in ik_guesses(problem, base, base_z, frames, q_start)]
+
+        def exact_starts():  # solved when first needed: an earlier start often plans the tool-path
+            yield from exact()
+
+        def attempts():
+            # The previous joints within both bounds first (often all the placing guesses fail and the
+            # previous joints within the full limits succeed), then every other start within each. A
+            # fixed base has no other candidate: its exact solutions first. A mobile one tries them last
+            # (measured: first, they made the dome's compiled plan 82 s instead of 69 s, in failed path
+            # checks).
+            yield True, guesses[0]
+            yield False, guesses[0]
+            for placing in (True, False):
+                rest = chain(exact_starts(), guesses[1:]) if ik_first else chain(guesses[1:], exact_starts())
+                for x0 in rest:
+                    yield placing, x0
+
         paths_checked = 0
         tried = 0
         margins = {placing: self.problem.bounds(base, base_free=False, placing=placing) for placing in (True, False)}
-        # The previous joints within both bounds first (often all the placing guesses fail and the
-        # previous joints within the full limits succeed), then every other start within each.
-        attempts = [(True, starts[0]), (False, starts[0])]
-        attempts += [(placing, x0) for placing in (True, False) for x0 in starts[1:]]
-        for placing, x0 in attempts:
+        for placing, x0 in attempts():
             lower, upper = margins[placing]
             tried += 1
             sol = s.solve_step(jnp.asarray(x0), lower, upper, params)

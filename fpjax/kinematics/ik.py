@@ -1,0 +1,182 @@
+"""Inverse kinematics of the roller on a waypoint, for any serial 6R arm a URDF describes.
+
+The roller's pose on a waypoint has one free parameter, the pitch phi of the approach vector about the
+roller's axis (kinematics/reach.py): -z_R = cos(phi) n + sin(phi) e, y_R = +-(n x e). For each sampled
+pitch, `roller_solutions` returns S joint vectors that put the roller there:
+- arms built like fpjax-6dof (`closed_form_fits`: the closed form of kinematics/arm_ik.py recovers the
+  joints of sampled poses of this very arm): its 16 exact solutions;
+- any other 6R arm (a shoulder off joint 1's axis, an offset wrist, other axis conventions): a batched
+  numerical multi-start, Levenberg-Marquardt on the pose's seven residuals with fixed iteration budgets
+  (no lane waits for another), `STARTS` lanes per pitch. Each lane is continued from its solution at the
+  neighbouring pitch (from the middle one out) and along the waypoints of a tool-path from its solution at
+  the previous waypoint, so that lane s stays one branch (family) of solutions, as the closed form's
+  families do. A lane that does not converge is NaN.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.kinematics.fk import link_transforms
+
+STARTS = 32  # lanes of the numerical solver per waypoint and pitch (`_starts`)
+FIRST_ITERATIONS = 40  # Levenberg-Marquardt iterations at a tool-path's first waypoint (from the starts)
+NEXT_ITERATIONS = 6  # at each later waypoint (from the lane's previous solution)
+MAX_STEP = 0.2  # rad: the largest joint change of one iteration
+TOLERANCE = 1e-7  # m and unit vector: a lane's largest residual for a solution
+WAYPOINT_BUCKET = 8  # waypoints are padded to a power of 2 below it, a multiple of it above: one compiled
+# solver serves many tool-paths
+
+
+_fk = jax.jit(link_transforms)  # the chain is an argument (a pytree): one program a topology and shape
+
+
+def closed_form_fits(arm) -> bool:
+    """Whether arm_ik's closed form holds for `arm` (a kinematics.reach.ArmReach): its shoulder on joint
+    1's axis and, for 8 random poses within the joint limits (seed 0), one of its 16 solutions for the
+    roller's frame reproduces the pose (roller centre within 1e-9 m, z_R and the roller's axis within
+    1e-9)."""
+    from fpjax.kinematics.arm_ik import closed_form_solutions
+
+    if abs(arm.shoulder[0]) > 1e-9 or abs(arm.shoulder[1]) > 1e-9:
+        return False
+    chain = arm.chain
+    rng = np.random.default_rng(0)
+    lower, upper = np.maximum(arm.joint_lower, -np.pi), np.minimum(arm.joint_upper, np.pi)
+    q = rng.uniform(lower, upper, size=(8, chain.dof))
+    with jax.ensure_compile_time_eval():  # a constant of the robot, also when first asked while tracing
+        roller = np.asarray(_fk(chain, q))[:, -1]
+        sols, _ = closed_form_solutions(arm, _frames_of(roller), np.zeros(1))  # [8, 1, 16, 6]
+        got = np.asarray(_fk(chain, sols))[..., -1, :, :]  # [8, 1, 16, 4, 4]
+    centre = np.linalg.norm(got[..., :3, 3] - roller[:, None, None, :3, 3], axis=-1)
+    approach = np.linalg.norm(got[..., :3, 2] - roller[:, None, None, :3, 2], axis=-1)
+    axis = 1.0 - np.abs(np.sum(got[..., :3, 1] * roller[:, None, None, :3, 1], axis=-1))
+    ok = (centre < 1e-9) & (approach < 1e-9) & (axis < 1e-9)
+    return bool(np.all(np.any(ok, axis=(-1, -2))))
+
+
+def _frames_of(roller) -> np.ndarray:
+    """[..., 3, 3] (centre, n, e) of roller frames [..., 4, 4] at pitch 0: n = -z_R, e = y_R x n."""
+    centre, y, n = roller[..., :3, 3], roller[..., :3, 1], -roller[..., :3, 2]
+    return np.stack([centre, n, np.cross(y, n)], axis=-2)
+
+
+def roller_solutions(arm, frames, pitches) -> tuple[np.ndarray, np.ndarray]:
+    """([..., M, P, S, 6] joint angles (rad, NaN where a numerical lane found none), [..., M, P, S] m the
+    shoulder-to-wrist distance of each) putting the roller's centre on the centre of each frame of
+    `frames` [..., M, 3, 3] (the waypoints of one tool-path in order, in the base_top frame, as
+    `reach.arc_frames` makes them) at each pitch of `pitches` [P]. Joint limits are not applied. For an
+    arm `closed_form_fits` accepts, S = 16 (arm_ik.py; where the wrist is beyond the arm's stretch or fold
+    the elbow is put at its nearest bend, and the distance says so); else S = `STARTS` (numerical)."""
+    frames = np.asarray(frames, np.float64)
+    pitches = np.asarray(pitches, np.float64)
+    if arm.closed_form:
+        from fpjax.kinematics.arm_ik import closed_form_solutions
+
+        q, distance = closed_form_solutions(arm, frames, pitches)
+        return q, np.broadcast_to(distance[..., None], q.shape[:-1])
+    batch, m = frames.shape[:-3], frames.shape[-3]
+    flat = frames.reshape((-1, m, 3, 3))
+    rows = 1 << (m - 1).bit_length() if m < WAYPOINT_BUCKET else -(-m // WAYPOINT_BUCKET) * WAYPOINT_BUCKET
+    padded = np.concatenate([flat, np.repeat(flat[:, -1:], rows - m, axis=1)], axis=1)  # repeats the last
+    links = jnp.asarray([arm.shoulder_link, arm.wrist_link], jnp.int32)
+    q, distance = _numerical(arm.chain, jnp.asarray(_starts(arm)), links, jnp.asarray(padded), jnp.asarray(pitches))
+    q, distance = np.asarray(q)[:, :m], np.asarray(distance)[:, :m]
+    return q.reshape(batch + q.shape[1:]), distance.reshape(batch + distance.shape[1:])
+
+
+def _starts(arm) -> np.ndarray:
+    """[STARTS, 6]: every combination of signs of joints 2, 3 and 5 (at half their range) and of joint 1
+    facing the first waypoint or turned back (an offset 0 or pi from its bearing) and joint 6 at 0 or pi,
+    joint 4 at 0: the branches of an industrial arm (elbow up or down, arm turned back, wrist flipped)
+    whatever its axes' signs."""
+    half = 0.5 * np.minimum(np.maximum(np.abs(arm.joint_lower), np.abs(arm.joint_upper)), np.pi)
+    out = []
+    for turn in (0.0, np.pi):
+        for s2 in (1.0, -1.0):
+            for s3 in (1.0, -1.0):
+                for s5 in (1.0, -1.0):
+                    for q6 in (0.0, np.pi):
+                        out.append([turn, s2 * half[1], s3 * half[2], 0.0, s5 * half[4], q6])
+    return np.clip(np.array(out), arm.joint_lower, arm.joint_upper)
+
+
+def _residual(chain, q, centre, z_target, x_target):
+    """[7]: the roller's centre less the target (m), z_R less the target approach, and y_R . x_target (the
+    roller's axis either way along n x e)."""
+    roller = link_transforms(chain, q)[-1]
+    return jnp.concatenate([roller[:3, 3] - centre, roller[:3, 2] - z_target, (roller[:3, 1] @ x_target)[None]])
+
+
+def _lm(chain, q, target, iterations: int):
+    """Levenberg-Marquardt from q [6] on `target` (centre, z, x): (q [6], largest |residual|)."""
+    residual = partial(_residual, chain)
+    jacobian = jax.jacfwd(residual)
+
+    def step(_, carry):
+        q, damping = carry
+        r, jac = residual(q, *target), jacobian(q, *target)
+        dq = -jnp.linalg.solve(jac.T @ jac + damping * jnp.eye(6), jac.T @ r)
+        dq = dq * jnp.minimum(1.0, MAX_STEP / jnp.max(jnp.abs(dq)))  # small steps: a lane keeps its branch
+        better = jnp.sum(residual(q + dq, *target) ** 2) < jnp.sum(r**2)
+        q = jnp.where(better, q + dq, q)
+        return q, jnp.clip(jnp.where(better, damping * 0.3, damping * 10.0), 1e-12, 1e6)
+
+    q, _ = jax.lax.fori_loop(0, iterations, step, (q, jnp.asarray(1e-3, q.dtype)))
+    return q, jnp.max(jnp.abs(residual(q, *target)))
+
+
+@jax.jit
+def _numerical(chain, starts, links, frames, pitches):
+    """The chain's arrays, starts [S, 6] and links (the shoulder's and the wrist's index) are arguments: one
+    compiled solver serves every arm of the same topology. frames [B, M, 3, 3], pitches [P] -> ([B, M, P,
+    S, 6] rad, NaN where unconverged; [B, M, P, S] m the wrist's distance from the shoulder)."""
+    centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
+    phi = pitches[:, None]
+    z_target = -(jnp.cos(phi) * n[..., None, :] + jnp.sin(phi) * e[..., None, :])  # [B, M, P, 3]
+    x_target = jnp.cross(jnp.cross(n, e)[..., None, :], z_target)  # y_R must be normal to it (and to z_R)
+    centre = jnp.broadcast_to(centre[..., None, :], z_target.shape)
+
+    def waypoint(q, target, iterations):  # q [B, P, S, 6]; target: 3 x [B, P, 3]
+        targets = [jnp.broadcast_to(t[:, :, None], q.shape[:-1] + (3,)).reshape(-1, 3) for t in target]
+        solve = jax.vmap(partial(_lm, chain, iterations=iterations))
+        solved, err = solve(q.reshape(-1, 6), tuple(targets))
+        return solved.reshape(q.shape), err.reshape(q.shape[:-1])
+
+    bearing = jnp.arctan2(centre[:, 0, 0, 1], centre[:, 0, 0, 0])  # [B]
+    q0 = jnp.broadcast_to(jnp.asarray(starts), (frames.shape[0],) + starts.shape)
+    q0 = q0.at[..., 0].add(bearing[:, None])  # [B, S, 6]
+    targets = (centre.swapaxes(0, 1), z_target.swapaxes(0, 1), x_target.swapaxes(0, 1))  # [M, B, P, 3]
+
+    # The first waypoint pitch after pitch, from the middle one (the pitches are sorted; the middle one is
+    # the most often reached) outwards, each lane from its solution at the neighbouring pitch: lane s is
+    # one branch across the pitches too, so that a branch's best pitch can be picked waypoint by waypoint.
+    def pitch(q, target):
+        solved, err = waypoint(q[:, None], tuple(t[:, None] for t in target), NEXT_ITERATIONS)
+        return solved[:, 0], (solved[:, 0], err[:, 0])
+
+    mid = len(pitches) // 2
+    by_pitch = tuple(t[0].swapaxes(0, 1) for t in targets)  # [P, B, 3]
+    start, _ = waypoint(q0[:, None], tuple(t[mid][:, None] for t in by_pitch), FIRST_ITERATIONS)
+    _, (q_up, err_up) = jax.lax.scan(pitch, start[:, 0], tuple(t[mid:] for t in by_pitch))
+    _, (q_down, err_down) = jax.lax.scan(pitch, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
+    first = (
+        jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1),  # [B, P, S, 6]
+        jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1),  # [B, P, S]
+    )
+
+    def later(q, target):
+        solved, err = waypoint(q, target, NEXT_ITERATIONS)
+        return solved, (solved, err)
+
+    _, (rest, rest_err) = jax.lax.scan(later, first[0], tuple(t[1:] for t in targets))
+    q = jnp.concatenate([first[0][None], rest]).swapaxes(0, 1)  # [B, M, P, S, 6]
+    err = jnp.concatenate([first[1][None], rest_err]).swapaxes(0, 1)
+    q = jnp.arctan2(jnp.sin(q), jnp.cos(q))
+    t = link_transforms(chain, q)
+    distance = jnp.linalg.norm(t[..., links[1], :3, 3] - t[..., links[0], :3, 3], axis=-1)
+    return jnp.where((err < TOLERANCE)[..., None], q, jnp.nan), distance

@@ -1,0 +1,146 @@
+"""Arms other than fpjax-6dof (tests/robots/): a KUKA-like arm (fpjax-6dof with joint 2 0.15 m off joint
+1's axis) and a UR-like arm (an offset wrist). Their inverse kinematics (kinematics/ik.py: numerical, as
+the closed form does not fit them) against forward kinematics, their reach bounds against poses forward
+kinematics reaches, and the dome patch planned with each, validated independently."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.cli import main
+from fpjax.errors import InputError
+from fpjax.kinematics.fk import link_transforms
+from fpjax.kinematics.ik import closed_form_fits, roller_solutions
+from fpjax.kinematics.reach import NUMERICAL_PITCHES, ArmReach, beyond_every_base, joint_reach, within_reach
+from fpjax.kinematics.robots import load_robot
+
+ROBOTS = Path(__file__).parent / "robots"
+ARMS = ["kuka-like", "ur-like"]
+
+
+@pytest.fixture(scope="module", params=ARMS)
+def arm(request):
+    robot = load_robot(str(ROBOTS / f"{request.param}.urdf"))
+    return request.param, robot, ArmReach.of(robot)
+
+
+def fk_frames(chain, q):
+    """(roller frames [B, 4, 4], arc frames [B, 3, 3] at pitch 0: centre, n = -z_R, e = y_R x n)."""
+    roller = np.asarray(link_transforms(chain, q))[..., -1, :, :]
+    centre, y, n = roller[..., :3, 3], roller[..., :3, 1], -roller[..., :3, 2]
+    return roller, np.stack([centre, n, np.cross(y, n)], axis=-2)
+
+
+def random_joints(chain, count, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(np.maximum(chain.dof_lower, -np.pi), np.minimum(chain.dof_upper, np.pi), (count, chain.dof))
+
+
+def test_the_closed_form_fits_the_built_in_arm_only(arm):
+    assert closed_form_fits(ArmReach.of(load_robot()))
+    name, _, reach = arm
+    assert not reach.closed_form and not closed_form_fits(reach), name
+
+
+def test_arm_geometry_from_the_urdf(arm):
+    name, _, reach = arm
+    if name == "kuka-like":  # fpjax-6dof's links, the shoulder 0.15 m out along x: a spherical wrist
+        np.testing.assert_allclose(reach.shoulder, [0.15, 0.0, 0.1], atol=1e-12)
+        np.testing.assert_allclose([reach.offset, reach.tool, reach.farthest], [0.15, 0.34, 1.3], atol=1e-12)
+        np.testing.assert_allclose(reach.axis_point, [0.0, 0.0, 0.1], atol=1e-12)
+        assert reach.wrist_link == 5
+    else:  # no spherical wrist: the wrist is the roller's centre; its links end to end bound the stretch
+        np.testing.assert_allclose(reach.shoulder, [0.0, 0.13, 0.1], atol=1e-12)
+        assert reach.tool == 0.0 and reach.nearest == 0.0 and reach.wrist_link == 8
+        # 0.7 and 0.6 m (with 0.1 m sideways), 0.1 + 0.1 m across the wrist, 0.05 + 0.22 m to the roller.
+        expected = np.hypot(0.7, 0.1) + 0.6 + 0.1 + 0.1 + 0.27
+        assert reach.farthest == pytest.approx(expected, abs=1e-12)
+
+
+def test_numerical_ik_lays_the_roller_exactly_on_every_reachable_frame(arm):
+    # Frames from forward kinematics of random joints: each has a solution, so some lane must converge,
+    # and every converged lane must lay the roller there (centre, approach, the roller's axis either way).
+    name, robot, reach = arm
+    q = random_joints(robot.chain, 40, seed=3)
+    roller, frames = fk_frames(robot.chain, q)
+    pitches = np.radians(np.linspace(-45.0, 45.0, NUMERICAL_PITCHES))  # joint_reach's: one compiled solver
+    sols, distance = roller_solutions(reach, frames[:, None], pitches)  # [40, 1, P, S, 6]
+    sols, distance = sols[:, :, [NUMERICAL_PITCHES // 2]], distance[:, :, [NUMERICAL_PITCHES // 2]]  # pitch 0
+    solved = ~np.isnan(sols[..., 0])
+    assert sols.shape[-2] == 32 and solved.reshape(40, -1).any(axis=1).all(), name
+    got = np.asarray(link_transforms(robot.chain, np.where(solved[..., None], sols, 0.0)))[..., -1, :, :]
+    got, want = got[solved], np.broadcast_to(roller[:, None, None, None], got.shape)[solved]
+    assert np.abs(got[:, :3, 3] - want[:, :3, 3]).max() < 1e-6
+    assert np.abs(got[:, :3, 2] - want[:, :3, 2]).max() < 1e-6
+    assert np.abs(np.abs(np.sum(got[:, :3, 1] * want[:, :3, 1], axis=-1)) - 1.0).max() < 1e-9
+    # The wrist's distance from the shoulder never exceeds the links' lengths end to end.
+    assert np.max(distance[solved]) <= reach.farthest + 1e-9
+
+
+def test_a_lane_follows_one_branch_along_a_tool_path(arm):
+    # Frames from a smooth joint path (1 degree a waypoint on every joint): the lane that starts on the
+    # path's first configuration stays on it at every waypoint, never jumping to another branch.
+    name, robot, reach = arm
+    start = random_joints(robot.chain, 1, seed=4)[0] * 0.6
+    q = start + np.radians(1.0) * np.arange(12)[:, None] * np.array([1, -1, 1, 1, -1, 1])
+    _, frames = fk_frames(robot.chain, q)
+    sols, _ = roller_solutions(reach, frames, np.zeros(1))  # [12, 1, S, 6]
+    gap = np.abs(np.angle(np.exp(1j * (sols[:, 0] - q[:, None])))).max(axis=-1)  # [12, S], NaN unsolved
+    lanes = np.flatnonzero(np.nan_to_num(gap[0], nan=1.0) < 1e-6)
+    assert len(lanes) > 0, name
+    assert np.nanmax(gap[:, lanes], initial=0.0) < 1e-6 and not np.isnan(gap[:, lanes]).any(), name
+
+
+def test_the_reach_bounds_accept_every_pose_forward_kinematics_reaches(arm):
+    # Certain bounds: a base from which forward kinematics reached the roller's pose is never called out of
+    # reach, the shoulder being off joint 1's axis included; and joint_reach finds joints for it.
+    name, robot, reach = arm
+    q = random_joints(robot.chain, 40, seed=5)
+    _, frames = fk_frames(robot.chain, q)
+    pitch = np.radians(45.0)
+    assert all(within_reach(reach, (0.0, 0.0, 0.0), 0.0, frames[i : i + 1], pitch) for i in range(len(q))), name
+    assert not any(beyond_every_base(reach, 0.0, frames[i : i + 1], pitch) for i in range(len(q))), name
+    # joint_reach is a planning margin, not a certainty: the multi-start may miss the one branch within
+    # the joint limits of a pose near them. 40 one-waypoint tool-paths, pitch 0 among those sampled:
+    got = joint_reach(reach, reach.shoulder, frames[:, None], pitch)
+    assert got.shape == (1, 40, 1) and got.mean() >= 0.9, (name, got.mean())
+
+
+def test_an_arm_not_of_six_revolute_joints_is_refused_in_one_line(tmp_path, capsys):
+    urdf = (ROBOTS / "kuka-like.urdf").read_text()
+    five = tmp_path / "five.urdf"
+    five.write_text(urdf.replace('<joint name="joint_6" type="revolute">', '<joint name="joint_6" type="fixed">'))
+    (tmp_path / "five.spheres.yml").write_text((ROBOTS / "kuka-like.spheres.yml").read_text())
+    with pytest.raises(InputError) as err:
+        load_robot(str(five))
+    assert str(err.value) == (
+        f"{five}: joints from 'base_top' to 'roller': fpjax plans arms of 6 revolute joints (a serial 6R arm), "
+        'got: "joint_1 (revolute), joint_2 (revolute), joint_3 (revolute), joint_4 (revolute), joint_5 (revolute)"'
+    )
+    assert main(["robot", str(five), "-o", str(tmp_path / "five.png")]) == 2
+    assert capsys.readouterr().err == f"fpjax: {err.value}\n"
+
+
+@pytest.mark.xdist_group("patch_plan")
+def test_the_patch_is_planned_completely_with_an_offset_wrist(dome_part):
+    # The UR-like arm, every seed and reach test numerical: the whole patch, every constraint holding.
+    from fpjax.config import identical_airs
+    from fpjax.parts import Part
+    from fpjax.planning.planner import Planner, plan_data
+    from fpjax.planning.validate import validate_plan
+    from tests.instances import PATCH_SEQUENCES, patch_instance
+
+    inst = patch_instance(dome_part)
+    part = Part(inst, dome_part[1], None)
+    robot = load_robot(str(ROBOTS / "ur-like.urdf"))
+    planner = Planner(inst, part.mesh, robot)
+    first, second = identical_airs(2, transition_time=19.72)
+    airs = (first, dataclasses.replace(second, transition_time=20.12))
+    result = planner.plan(airs, PATCH_SEQUENCES)
+    assert result.failures == []
+    report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "ur.alloc.json#0"), part)
+    assert report["feasible"], report["violations"][:5]
+    assert report["worst"]["position_error"] <= 1e-4

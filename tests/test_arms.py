@@ -60,6 +60,23 @@ def test_arm_geometry_from_the_urdf(arm):
         assert reach.farthest == pytest.approx(expected, abs=1e-12)
 
 
+def test_the_solvers_jacobian_matches_finite_differences(arm):
+    from fpjax.kinematics.ik import _residual_and_jacobian
+
+    name, robot, _ = arm
+    rng = np.random.default_rng(6)
+    for q in random_joints(robot.chain, 5, seed=6):
+        target = tuple(rng.normal(size=3) for _ in range(3))
+        _, jac = _residual_and_jacobian(robot.chain, q, target)
+        h, fd = 1e-6, np.zeros((7, 6))
+        for j in range(6):
+            dq = np.eye(6)[j] * h
+            plus = np.asarray(_residual_and_jacobian(robot.chain, q + dq, target)[0])
+            minus = np.asarray(_residual_and_jacobian(robot.chain, q - dq, target)[0])
+            fd[:, j] = (plus - minus) / (2 * h)
+        np.testing.assert_allclose(np.asarray(jac), fd, atol=1e-8, err_msg=name)
+
+
 def test_numerical_ik_lays_the_roller_exactly_on_every_reachable_frame(arm):
     # Frames from forward kinematics of random joints: each has a solution, so some lane must converge,
     # and every converged lane must lay the roller there (centre, approach, the roller's axis either way).

@@ -105,29 +105,40 @@ def _starts(arm) -> np.ndarray:
     return np.clip(np.array(out), arm.joint_lower, arm.joint_upper)
 
 
-def _residual(chain, q, centre, z_target, x_target):
-    """[7]: the roller's centre less the target (m), z_R less the target approach, and y_R . x_target (the
-    roller's axis either way along n x e)."""
-    roller = link_transforms(chain, q)[-1]
-    return jnp.concatenate([roller[:3, 3] - centre, roller[:3, 2] - z_target, (roller[:3, 1] @ x_target)[None]])
+def _residual_and_jacobian(chain, q, target):
+    """([7], [7, 6]): the roller's centre less the target centre (m), z_R less the target approach, and
+    y_R . x_target (zero with the roller's axis either way along n x e), and their derivatives from one
+    pass of forward kinematics: joint j turns every later frame about its axis a_j through o_j, so
+    d p / d q_j = a_j x (p - o_j) and d v / d q_j = a_j x v for the roller's axes v."""
+    centre, z_target, x_target = target
+    t = link_transforms(chain, q)
+    roller = t[-1]
+    p, y, z = roller[:3, 3], roller[:3, 1], roller[:3, 2]
+    joints = [j + 1 for j in chain.movable]  # each movable joint's child frame: on its axis, rotated with it
+    axes = jnp.stack([t[c, :3, :3] @ chain.axes[j] for c, j in zip(joints, chain.movable)])  # [6, 3]
+    origins = t[jnp.asarray(joints), :3, 3]  # [6, 3]
+    jac = jnp.concatenate(
+        [jnp.cross(axes, p - origins), jnp.cross(axes, z), (jnp.cross(axes, y) @ x_target)[:, None]], axis=1
+    ).T
+    residual = jnp.concatenate([p - centre, z - z_target, (y @ x_target)[None]])
+    return residual, jac
 
 
 def _lm(chain, q, target, iterations: int):
     """Levenberg-Marquardt from q [6] on `target` (centre, z, x): (q [6], largest |residual|)."""
-    residual = partial(_residual, chain)
-    jacobian = jax.jacfwd(residual)
+    step_of = partial(_residual_and_jacobian, chain)
 
     def step(_, carry):
         q, damping = carry
-        r, jac = residual(q, *target), jacobian(q, *target)
+        r, jac = step_of(q, target)
         dq = -jnp.linalg.solve(jac.T @ jac + damping * jnp.eye(6), jac.T @ r)
         dq = dq * jnp.minimum(1.0, MAX_STEP / jnp.max(jnp.abs(dq)))  # small steps: a lane keeps its branch
-        better = jnp.sum(residual(q + dq, *target) ** 2) < jnp.sum(r**2)
+        better = jnp.sum(step_of(q + dq, target)[0] ** 2) < jnp.sum(r**2)
         q = jnp.where(better, q + dq, q)
         return q, jnp.clip(jnp.where(better, damping * 0.3, damping * 10.0), 1e-12, 1e6)
 
     q, _ = jax.lax.fori_loop(0, iterations, step, (q, jnp.asarray(1e-3, q.dtype)))
-    return q, jnp.max(jnp.abs(residual(q, *target)))
+    return q, jnp.max(jnp.abs(step_of(q, target)[0]))
 
 
 @jax.jit
@@ -146,6 +157,10 @@ def _numerical(chain, starts, links, frames, pitches):
         solve = jax.vmap(partial(_lm, chain, iterations=iterations))
         solved, err = solve(q.reshape(-1, 6), tuple(targets))
         return solved.reshape(q.shape), err.reshape(q.shape[:-1])
+
+    def wrist_distance(q):  # [..., 6] -> [...] m, one waypoint at a time (all links' frames are large)
+        t = link_transforms(chain, q)
+        return jnp.linalg.norm(t[..., links[1], :3, 3] - t[..., links[0], :3, 3], axis=-1)
 
     bearing = jnp.arctan2(centre[:, 0, 0, 1], centre[:, 0, 0, 0])  # [B]
     q0 = jnp.broadcast_to(jnp.asarray(starts), (frames.shape[0],) + starts.shape)
@@ -171,12 +186,11 @@ def _numerical(chain, starts, links, frames, pitches):
 
     def later(q, target):
         solved, err = waypoint(q, target, NEXT_ITERATIONS)
-        return solved, (solved, err)
+        return solved, (solved, err, wrist_distance(solved))
 
-    _, (rest, rest_err) = jax.lax.scan(later, first[0], tuple(t[1:] for t in targets))
+    _, (rest, rest_err, rest_distance) = jax.lax.scan(later, first[0], tuple(t[1:] for t in targets))
     q = jnp.concatenate([first[0][None], rest]).swapaxes(0, 1)  # [B, M, P, S, 6]
     err = jnp.concatenate([first[1][None], rest_err]).swapaxes(0, 1)
+    distance = jnp.concatenate([wrist_distance(first[0])[None], rest_distance]).swapaxes(0, 1)
     q = jnp.arctan2(jnp.sin(q), jnp.cos(q))
-    t = link_transforms(chain, q)
-    distance = jnp.linalg.norm(t[..., links[1], :3, 3] - t[..., links[0], :3, 3], axis=-1)
     return jnp.where((err < TOLERANCE)[..., None], q, jnp.nan), distance

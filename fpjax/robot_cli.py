@@ -39,12 +39,32 @@ def describe_robot(robot) -> str:
         f"roller: radius {robot.roller_radius:g} m, length {robot.roller_length:g} m; base: "
         f"{' x '.join(f'{v:g}' for v in robot.base_size)} m below '{chain.link_names[0]}'"
     )
+    lines.append(reach_line(robot))
     counts = ", ".join(f"{link} {len(s)}" for link, s in robot.sphere_model.spheres.items())
     lines.append(
         f"spheres: {robot.sphere_model.count} ({counts}); {len(robot.spheres.self_pairs)} sphere pairs checked for "
         f"self-collision, {len(robot.sphere_model.ignore)} link pairs ignored"
     )
     return "\n".join(lines)
+
+
+def reach_line(robot) -> str:
+    """How fpjax reaches with the arm (kinematics/reach.py, ik.py): its wrist, stretch and fold, the
+    shoulder's offset from joint 1's axis, and which inverse kinematics it gets."""
+    from fpjax.kinematics.ik import STARTS
+    from fpjax.kinematics.reach import ArmReach
+
+    arm = ArmReach.of(robot)
+    if arm.tool > 0:
+        wrist = f"a spherical wrist, the roller's centre {arm.tool:.3f} m beyond it"
+    else:
+        wrist = "no spherical wrist (measured to the roller's centre)"
+    fold = f", fold {arm.nearest:.3f} m" if arm.nearest > 0 else ""
+    ik = "closed form" if arm.closed_form else f"numerical ({STARTS}-lane multi-start)"
+    return (
+        f"reach: {wrist}; stretch {arm.farthest:.3f} m{fold} from the shoulder, "
+        f"{arm.offset:.3f} m off joint 1's axis; inverse kinematics: {ik}"
+    )
 
 
 def cmd_robot(args) -> int:

@@ -126,6 +126,19 @@ def test_the_reach_bounds_accept_every_pose_forward_kinematics_reaches(arm):
     assert got.shape == (1, 40, 1) and got.mean() >= 0.9, (name, got.mean())
 
 
+def test_the_robot_command_says_how_the_arm_is_reached(arm):
+    from fpjax.robot_cli import reach_line
+
+    name, robot, _ = arm
+    expected = {
+        "kuka-like": "reach: a spherical wrist, the roller's centre 0.340 m beyond it; stretch 1.300 m, fold 0.795 m "
+        "from the shoulder, 0.150 m off joint 1's axis; inverse kinematics: numerical (32-lane multi-start)",
+        "ur-like": "reach: no spherical wrist (measured to the roller's centre); stretch 1.777 m from the shoulder, "
+        "0.130 m off joint 1's axis; inverse kinematics: numerical (32-lane multi-start)",
+    }
+    assert reach_line(robot) == expected[name]
+
+
 def test_an_arm_not_of_six_revolute_joints_is_refused_in_one_line(tmp_path, capsys):
     urdf = (ROBOTS / "kuka-like.urdf").read_text()
     five = tmp_path / "five.urdf"

@@ -14,6 +14,10 @@ def test_robot_prints_chain_and_writes_png(tmp_path, capsys):
     assert "-105 .. +105 deg" in out and "-102 .. +102 deg" in out
     assert "rest pose: roller centre at (0.000, 0.000, 1.740) m from 'base_top', approach [0.0, 0.0, 1.0]" in out
     assert "spheres: 18 (base_top 4, link_1 1, link_2 3, link_3 2, link_4 2, link_5 1, head 2, roller 3)" in out
+    assert (
+        "reach: a spherical wrist, the roller's centre 0.340 m beyond it; stretch 1.300 m, fold 0.795 m from the "
+        "shoulder, 0.000 m off joint 1's axis; inverse kinematics: closed form"
+    ) in out
     image = matplotlib.image.imread(png)
     assert image.shape[0] > 400 and image.shape[1] > 800
     assert image[..., :3].std() > 0.05  # not a blank canvas

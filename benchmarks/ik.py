@@ -74,8 +74,9 @@ def main(argv=None) -> int:
         tn, (qn, dn) = timed(lambda f=frames: roller_solutions(numerical, f, pitches))
         t_closed.append(tc)
         t_numerical.append(tn)
-        exists += whole_path_branches(robot, qc, dc, closed) > 0
-        found += whole_path_branches(robot, qn, dn, closed) > 0 and whole_path_branches(robot, qc, dc, closed) > 0
+        closed_has = whole_path_branches(robot, qc, dc, closed) > 0
+        exists += closed_has
+        found += closed_has and whole_path_branches(robot, qn, dn, closed) > 0
     tc, tn = float(np.sum(t_closed)), float(np.sum(t_numerical))
     print(f"fpjax-6dof, the dome's first {len(t_closed)} tool-paths x 19 pitches, one call a tool-path (median of 3):")
     print(f"  closed form (16 branches):        {1e3 * tc / len(t_closed):8.1f} ms a tool-path")

@@ -38,7 +38,7 @@ import numpy as np
 
 from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.reach import REACH_FRACTION, ArmReach, arc_frames, wrist_range
-from fpjax.kinematics.robots import Robot
+from fpjax.kinematics.robots import ARM_DOF, Robot
 from fpjax.kinematics.spheres import cross_clearances, self_clearances, world_centers
 from fpjax.kinematics.transforms import planar_pose
 from fpjax.planning.scene import Scene, base_corners
@@ -52,7 +52,7 @@ FIELD_MARGIN = (
 )
 DEFORMATION_MARGIN = 1e-5  # m inside [D_min, D_max]
 ANGLE_MARGIN = 1e-4  # rad inside the approach-angle bound
-N_BASE, N_JOINTS = 3, 6
+N_BASE, N_JOINTS = 3, ARM_DOF  # the robots fpjax loads are 6R arms (kinematics/robots.py)
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,13 @@
 """Stage 2 on a built-in part (the dome by default) with 2 mobile AIRs: the whole plan's wall time and
 compile time, the plan's quality (base moves, the largest joint change between consecutive waypoints of a
-tool-path), and the per-step solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP
+tool-path), how its bases were placed; whole-tool-path checks of candidate bases per second, the batched
+check (planning/candidates.py) at batch sizes 1 to 256 against the same check one candidate at a time and
+against the serial solver's check (a first-waypoint solve and `solve_path`), with the waypoints each solves
+per second; and the per-step solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP
 (the fmincon analogue) on the same per-step problems, same starts, same jitted functions and Jacobians.
 
     python benchmarks/stage2.py [--part dome|curved] [--robot URDF] [--allocation ALLOC.json] [--steps 100]
+                                [--batches 1,8,64,128,256]
 
 Without --allocation, Stage 1 runs first (population 200, 500 generations, seed 0: what `fpjax allocate
 PART --airs 2` does) and its chosen solution is planned.
@@ -103,6 +107,62 @@ def plan_quality(result) -> dict:
     }
 
 
+def candidate_rates(planner: Planner, result, sizes) -> None:
+    """Print whole-tool-path candidate checks per second on the plan's first placed tool-path: the ring of
+    bases around it, jittered (seed 0) to each batch size."""
+    from fpjax.planning.base import arm_guesses, base_guess, ring_guesses
+
+    s, p = planner.solver, planner.problem
+    t0, i = next((t, i) for t, row in enumerate(result.waypoint_of) for i, v in enumerate(row) if v and v[1] == 0)
+    k = result.waypoint_of[t0][i][0]
+    w, nm, d = planner.path_arrays(k)
+    base_z = result.base_z[i]
+    center = p.scene.part_points[:, :2].mean(axis=0)
+    ring = np.array([base_guess(center, w.mean(axis=0)), *ring_guesses(center, w.mean(axis=0))])
+    rng = np.random.default_rng(0)
+    q_prev = result.joints[max(t0 - 1, 0), i]
+    params = s.params(w[0], nm[0], d[0], q_prev, ring[0], base_z, None)
+    print(f"whole-tool-path candidate checks, {planner.instance.ids[k]} ({len(w)} waypoints):")
+    if planner.checker is None:
+        print("  (no batched check: the arm has no closed form)")
+        return
+
+    def bases(n):
+        return ring[np.arange(n) % len(ring)] + rng.normal(0.0, 0.05, (n, 3)) * (np.arange(n) >= len(ring))[:, None]
+
+    def timed(fn, repeat=3):
+        fn()  # compiled (and warm) first
+        best = np.inf
+        for _ in range(repeat):
+            t = time.perf_counter()
+            fn()
+            best = min(best, time.perf_counter() - t)
+        return best
+
+    one = bases(8)
+    t_one = timed(lambda: [planner.checker(b[None], q_prev, w, nm, d, params) for b in one]) / len(one)
+
+    def serial(b):
+        x0 = np.concatenate([b, arm_guesses(p, b, base_z, w[0], nm[0], q_prev)[1], [1.0]])
+        lo, hi = p.bounds(b, base_free=False, placing=True)
+        sol = s.solve_step(jnp.asarray(x0), lo, hi, params._replace(base_prev=jnp.asarray(b)))
+        full_lo, full_hi = p.bounds(b, base_free=False)
+        return s.solve_path(sol.x, full_lo, full_hi, params, w, nm, d)
+
+    t_serial = timed(lambda: [jax.block_until_ready(serial(b)) for b in one], repeat=1) / len(one)
+    print(
+        f"  one at a time: batched kernel at batch 1 {1 / t_one:8.1f} /s; serial solver (first waypoint, solve_path) "
+        f"{1 / t_serial:6.1f} /s ({len(w) / t_serial:7.1f} waypoints/s)"
+    )
+    for n in sizes:
+        b = bases(n)
+        t = timed(lambda b=b: planner.checker(b, q_prev, w, nm, d, params))
+        print(
+            f"  batch {n:5d}: {n / t:9.1f} checks/s, {n * len(w) / t:10.1f} waypoints/s; "
+            f"x{(n / t) * t_one:6.1f} one at a time, x{(n / t) * t_serial:7.1f} the serial solver"
+        )
+
+
 def slsqp_solver(planner: Planner):
     p = planner.problem
     g, h = jax.jit(p.inequality), jax.jit(p.equality)
@@ -136,6 +196,7 @@ def main(argv=None) -> int:
     ap.add_argument("--allocation")
     ap.add_argument("--robot", default="fpjax-6dof", help="built-in robot or URDF file (its spheres beside it)")
     ap.add_argument("--steps", type=int, default=100, help="per-step problems compared with SLSQP (100)")
+    ap.add_argument("--batches", default="1,8,64,128,256", help="candidate batch sizes (1,8,64,128,256)")
     args = ap.parse_args(argv)
     part = open_part(args.part)
     airs, sequences = chosen_sequences(part, args.allocation)
@@ -166,6 +227,9 @@ def main(argv=None) -> int:
         f"plan: {q['base_moves']} base moves, bases' travel {q['base_travel']:.2f} m, largest joint change between "
         f"consecutive waypoints {q['joint_step']:.4f} rad (95th percentile {q['joint_step_p95']:.4f})"
     )
+
+    print("bases placed by: " + ", ".join(f"{how} {n}" for how, n in sorted(second.placed_by.items())))
+    candidate_rates(planner, second, [int(v) for v in args.batches.split(",")])
 
     problems = step_problems(planner, second, args.steps)
     ours, theirs = [], []

@@ -218,5 +218,5 @@ def test_kernels_read_the_footprint_padded_to_a_bucket_with_the_same_values(prob
         c, s = np.cos(x[2]), np.sin(x[2])
         past = (np.asarray(x[:2]) + corners @ np.array([[c, s], [-s, c]])) @ h[:, :2].T - h[:, 2]
         want = CLEARANCE_MARGIN - past.min(axis=0).max()
-        assert float(padded._footprint(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)
-        assert float(problem._footprint(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)
+        assert float(padded.fixture_row(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)
+        assert float(problem.fixture_row(np.asarray(x))[0]) == pytest.approx(want, abs=1e-12)

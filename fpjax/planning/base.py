@@ -1,6 +1,20 @@
 """Where a mobile AIR's base stands for a tool-path, and its pose at the first waypoint (MODEL.md, [14]).
 
-Order of candidates, first success wins:
+For an arm the closed-form inverse kinematics fits, candidate bases are first checked for the whole
+tool-path in batched calls (planning/candidates.py), first success wins:
+a. the previous base pose alone (no base motion), finely sampled and at three compactions;
+b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path, in
+   one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
+   joint change along it; then the bases between that one and the previous one (`SHORTER`), in one call.
+   When none lays it: the two that lay the most, moved `SHIFTS` away from and towards the first waypoint
+   they fail; then the same candidates at three compactions;
+c. (mobile) evosax's CMA-ES over the base pose, each generation's population scored by that batched check
+   (fitness: the base motion plus `LEAD_PENALTY` times the share of the waypoints not laid), from the
+   candidate of b that lays the most.
+Every candidate is kept inside the workspace, as the solver's box keeps a base.
+The tool-path's plan is then the checked chain of exact poses. When none of these plans the whole
+tool-path (or the arm has no closed form), the serial search below runs. Its order of candidates, first
+success wins:
 1. the previous base pose (no base motion), from the previous joints, the reaching guesses and the
    inverse kinematics of the tool-path (`ik_guesses`; for a fixed base, and for an arm not built like
    fpjax-6dof, before the reaching guesses);
@@ -23,7 +37,7 @@ other AIRs move on meanwhile; each step re-solves against their poses at that st
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, partial
 from itertools import chain
 
 import jax
@@ -33,8 +47,17 @@ from evosax.algorithms import CMA_ES
 
 from fpjax.kinematics.ik import roller_solutions
 from fpjax.kinematics.reach import beyond_every_base, within_reach
-from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
-from fpjax.planning.steps import FEASIBLE, StepSolver, feasible
+from fpjax.planning.candidates import PathCheck, PathCheckConfig, PathChecker, check_paths
+from fpjax.planning.problem import (
+    ANGLE_MARGIN,
+    BASE_TRANSLATION_CAP,
+    BASE_YAW_CAP,
+    N_BASE,
+    N_JOINTS,
+    StepProblem,
+    jit_with_fields,
+)
+from fpjax.planning.steps import FEASIBLE, PathSolution, StepSolver, feasible
 
 REACH_GUESS = (0.0, 0.2, 1.5, 0.0, 0.1, 0.0)  # rad: the arm bent over, roller pointing down, ahead of the base
 STAND_OFF = 0.9  # m: base centre to waypoint, in x y, of the guess straight out from the waypoint
@@ -45,6 +68,14 @@ PENALTY = 1e3
 CANDIDATES = 3  # polished per search run
 PATHS_PER_BASE = 4  # first-waypoint solutions of one base whose whole tool-path is tried
 SHIFTS = (0.1, -0.1, 0.2, -0.2)  # m: the last resort's base moves away from (+) a waypoint it cannot reach
+LOCAL_STEPS = (0.1, 0.2, 0.35, 0.5)  # m: `local_bases` moves the base this far
+LOCAL_BEARINGS_DEG = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)  # from the direction towards the tool-path
+LOCAL_TURN = 0.3  # rad: `local_bases` also turns the base this much towards the tool-path
+SHORTER = (0.2, 0.35, 0.5, 0.65, 0.8, 0.9)  # fractions of the chosen move tried instead of all of it
+CHECK_POPULATION = 64
+CHECK_GENERATIONS = 6
+CHECK_STD = 0.15  # of the workspace's extent
+LEAD_PENALTY = 10.0
 
 
 @dataclass(frozen=True)
@@ -53,6 +84,30 @@ class Placement:
     path: object  # Solution [M] of the whole tool-path from that base (None when none was found)
     found: bool
     candidates_tried: int
+    how: str = "serial"  # "previous", "candidates", "search" (the batched check's a, b, c) or "serial"
+
+
+def base_motion(bases, base_prev) -> np.ndarray:
+    """[C]: Eq. 14's base motion of each base [C, 3] from `base_prev` [3]."""
+    bases = np.asarray(bases, np.float64).reshape(-1, N_BASE)
+    dxy = np.linalg.norm(bases[:, :2] - np.asarray(base_prev)[:2], axis=1) / BASE_TRANSLATION_CAP
+    dyaw = np.abs(np.arctan2(np.sin(bases[:, 2] - base_prev[2]), np.cos(bases[:, 2] - base_prev[2]))) / BASE_YAW_CAP
+    return np.maximum(dxy, dyaw)
+
+
+def local_bases(base_prev, point) -> list[np.ndarray]:
+    """Bases `LOCAL_STEPS` away from `base_prev` at `LOCAL_BEARINGS_DEG` from the direction towards `point`,
+    the yaw kept or turned `LOCAL_TURN` towards the point's bearing."""
+    base_prev = np.asarray(base_prev, np.float64)
+    toward = np.asarray(point[:2]) - base_prev[:2]
+    angle = np.arctan2(toward[1], toward[0])
+    turn = LOCAL_TURN * np.sign(np.arctan2(np.sin(angle - base_prev[2]), np.cos(angle - base_prev[2])) or 1.0)
+    out = []
+    for step in LOCAL_STEPS:
+        for bearing in np.radians(LOCAL_BEARINGS_DEG):
+            xy = base_prev[:2] + step * np.array([np.cos(angle + bearing), np.sin(angle + bearing)])
+            out += [np.array([*xy, base_prev[2]]), np.array([*xy, base_prev[2] + turn])]
+    return out
 
 
 def _wrap(a):
@@ -207,11 +262,49 @@ def _search(problem: StepProblem, key, mean, lower, upper, params):
     return z, jax.vmap(fitness)(z)
 
 
+def _check_search(problem: StepProblem, key, mean, base_prev, lower, upper, args, config: PathCheckConfig):
+    """CMA-ES over the base pose [3] from `mean`, unit-scaled in the box lower, upper [3], each population
+    scored by the batched whole-tool-path check (`check_paths` with `args`, as `PathChecker.arguments` makes
+    them) and the base motion from `base_prev`. Returns the final population [P, 3] (best, mean, then a
+    sample)."""
+    es = CMA_ES(population_size=CHECK_POPULATION, solution=jnp.zeros(N_BASE))
+    es_params = es.default_params.replace(std_init=CHECK_STD)
+    scale = upper - lower
+
+    def to_box(u):
+        return jnp.clip(mean + u * scale, lower, upper)
+
+    def fitness(bases):
+        got = check_paths(problem, bases, *args, config=config)
+        count = args[-2]
+        dxy = jnp.linalg.norm(bases[:, :2] - base_prev[None, :2], axis=1)
+        dyaw = jnp.abs(jnp.arctan2(jnp.sin(bases[:, 2] - base_prev[2]), jnp.cos(bases[:, 2] - base_prev[2])))
+        whole = jnp.isfinite(got.cost) & (got.violation.max(axis=1) <= FEASIBLE)
+        laid = jnp.where(whole, count, jnp.minimum(got.lead, count - 1))
+        return jnp.maximum(dxy / BASE_TRANSLATION_CAP, dyaw / BASE_YAW_CAP) + LEAD_PENALTY * (1.0 - laid / count)
+
+    def generation(state, key):
+        k1, k2 = jax.random.split(key)
+        u, state = es.ask(k1, state, es_params)
+        state, _ = es.tell(k2, u, fitness(jax.vmap(to_box)(u)), state, es_params)
+        return state, None
+
+    k0, k1, k2 = jax.random.split(key, 3)
+    state = es.init(k0, jnp.zeros(N_BASE), es_params)
+    state, _ = jax.lax.scan(generation, state, jax.random.split(k1, CHECK_GENERATIONS))
+    u, _ = es.ask(k2, state, es_params)
+    u = jnp.concatenate([state.best_solution[None], state.mean[None], u[:-2]])
+    return jax.vmap(to_box)(u)
+
+
 class BasePlacer:
-    def __init__(self, solver: StepSolver, seed: int = 0):
+    def __init__(self, solver: StepSolver, seed: int = 0, checker: PathChecker | None = None):
         self.solver = solver
         self.problem = solver.problem
         self.search = jit_with_fields(self.problem, _search)
+        self.checker = checker
+        if checker is not None:
+            self.search_bases = jit_with_fields(self.problem, partial(_check_search, config=checker.config))
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
@@ -284,6 +377,10 @@ class BasePlacer:
         plans the whole tool-path against the other AIRs' present poses (they will have moved by the later
         waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
         each later waypoint against the others' poses at its own step, and report it if it fails."""
+        if self.checker is not None:
+            placement = self._batched(np.asarray(base_prev, float), q_prev, base_z, mobile, others, wp, nm, dr)
+            if placement is not None:
+                return placement
         self._partial, self._partial_lead = None, 0
         frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
         placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
@@ -296,6 +393,80 @@ class BasePlacer:
                     return self._result(path, path.x[0], tried)
             return self._result(self._partial, placement.x, tried)
         return placement
+
+    def _batched(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement | None:
+        """The batched checks a, b, c of the module's docstring; None when none lays the whole tool-path."""
+        params = self.solver.params(wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others)
+        ws = self.problem.scene.workspace  # [2, 2]: x and y bounds of a base
+
+        def check(bases, compactions=1, fine=False):  # every candidate inside the workspace, as the solver's
+            bases = np.array(bases, np.float64)  # box keeps it
+            if mobile:
+                bases[:, :2] = np.clip(bases[:, :2], ws[:, 0], ws[:, 1])
+            return self.checker(bases, q_prev, wp, nm, dr, params, compactions, fine)
+
+        got = check(base_prev[None], compactions=3, fine=True)
+        if complete_chains(got)[0]:
+            return self._checked(got, 0, 1, "previous")
+        if not mobile:
+            return None
+        point = wp.mean(axis=0)
+        bases = np.array(
+            local_bases(base_prev, wp[0]) + [base_guess(self.center, point)] + ring_guesses(self.center, point)
+        )
+        got = check(bases)
+        tried = 1 + len(bases)
+        done = complete_chains(got)
+        if done.any():
+            best = _least_motion(got, base_prev, done)
+            move = got.x[best, 0, :N_BASE] - base_prev
+            shorter = np.array([base_prev + f * move for f in SHORTER])
+            near = check(shorter)
+            tried += len(shorter)
+            near_done = complete_chains(near)
+            if near_done.any():
+                return self._checked(near, _least_motion(near, base_prev, near_done), tried, "candidates")
+            return self._checked(got, best, tried, "candidates")
+        frames = self.problem.reach_targets(wp, nm, dr)
+        if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):
+            return None
+        # The candidates that lay the most, moved away from and towards the first waypoint they fail (the arm
+        # at its stretch or fold there, as `_shifted` below), in one call.
+        lead = got.lead
+        leaders = np.argsort(-lead, kind="stable")[:2]
+        shifted = []
+        for i in leaders:
+            b = got.x[i, 0, :N_BASE]  # as checked: inside the workspace
+            away = b[:2] - wp[min(int(lead[i]), len(wp) - 1), :2]
+            away = away / max(float(np.linalg.norm(away)), 1e-9)
+            shifted += [np.array([*(b[:2] + f * away), b[2]]) for f in SHIFTS]
+        shifted = np.array(shifted)
+        near = check(shifted)
+        tried += len(shifted)
+        near_done = complete_chains(near)
+        if near_done.any():
+            return self._checked(near, _least_motion(near, base_prev, near_done), tried, "candidates")
+        pressed = check(bases, compactions=3)  # the roller also pressed near either bound
+        tried += len(bases)
+        pressed_done = complete_chains(pressed)
+        if pressed_done.any():
+            return self._checked(pressed, _least_motion(pressed, base_prev, pressed_done), tried, "candidates")
+        lower = jnp.asarray([ws[0, 0], ws[1, 0], base_prev[2] - np.pi])
+        upper = jnp.asarray([ws[0, 1], ws[1, 1], base_prev[2] + np.pi])
+        self.key, key = jax.random.split(self.key)
+        args = self.checker.arguments(q_prev, wp, nm, dr, params)
+        mean = jnp.asarray(got.x[leaders[0], 0, :N_BASE])
+        population = np.asarray(self.search_bases(key, mean, jnp.asarray(base_prev), lower, upper, args))
+        got = check(population)
+        tried += len(population)
+        done = complete_chains(got)
+        if done.any():
+            return self._checked(got, _least_motion(got, base_prev, done), tried, "search")
+        return None
+
+    def _checked(self, got: PathCheck, i: int, tried: int, how: str) -> Placement:
+        path = PathSolution(got.x[i], got.violation[i])
+        return Placement(np.asarray(got.x[i, 0]), path, True, tried, how)
 
     def _shifted(self, base_z, q_prev, others, wp, nm, dr, frames):
         """The base of the plan that lays the most waypoints, moved towards and away from the first waypoint
@@ -373,7 +544,18 @@ class BasePlacer:
         return y
 
     @staticmethod
-    def _result(path, x, tried) -> Placement:
+    def _result(path, x, tried, how: str = "serial") -> Placement:
         if path is None:
             return Placement(np.asarray(x), None, False, tried)
-        return Placement(np.asarray(path.x[0]), path, True, tried)
+        return Placement(np.asarray(path.x[0]), path, True, tried, how)
+
+
+def complete_chains(got: PathCheck) -> np.ndarray:
+    """[C] bool: the candidate's chain lays every waypoint, each within the step problem's bounds."""
+    return np.isfinite(got.cost) & (got.lead == got.x.shape[1]) & np.all(got.violation <= FEASIBLE, axis=1)
+
+
+def _least_motion(got: PathCheck, base_prev, done) -> int:
+    """Of the complete candidates, the least base motion (to 1 mm), then the smallest joint change."""
+    motion = np.where(done, np.round(base_motion(got.x[:, 0, :N_BASE], base_prev), 3), np.inf)
+    return int(np.lexsort((np.where(done, got.cost, np.inf), motion))[0])

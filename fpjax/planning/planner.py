@@ -25,6 +25,7 @@ from fpjax.instance import Instance
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 from fpjax.planning.base import BasePlacer, arm_guesses, base_guess
+from fpjax.planning.candidates import PathChecker
 from fpjax.planning.problem import DEFAULT_LIMITS, N_BASE, N_JOINTS, Limits, StepProblem, jit_with_fields
 from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
@@ -42,6 +43,7 @@ class PlanResult:
     failures: list[dict] = field(default_factory=list)  # unreached waypoints: step, air, toolpath, waypoint
     seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps (placing: the first waypoints'), total
     placements: int = 0  # tool-paths whose base was placed (first waypoints)
+    placed_by: dict[str, int] = field(default_factory=dict)  # placements by how they were found (base.Placement.how)
 
     @property
     def base_moves(self) -> int:
@@ -96,6 +98,9 @@ class Planner:
         self.problem = StepProblem(robot, self.scene, limits)
         self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1])
         p = self.problem
+        # The batched whole-tool-path check needs the closed-form inverse kinematics; other arms are placed
+        # by the serial search alone.
+        self.checker = PathChecker(p, instance.waypoints.shape[1]) if p.arm.closed_form else None
         self._violation = jit_with_fields(p, _violation)
         self._directions = {}
 
@@ -106,7 +111,7 @@ class Planner:
         s, p = self.solver, self.problem
         w, nm, d = self.path_arrays(0)
         base_z = np.float64(self.robot.base_size[2])  # as `plan` passes it: a numpy scalar, not a weak float
-        placer = BasePlacer(s, seed)
+        placer = BasePlacer(s, seed, self.checker)
         base = base_guess(placer.center, w[0])
         q = np.zeros(N_JOINTS)
         others = np.full(((n_airs - 1) * len(self.robot.spheres.radii), 3), FAR) if n_airs > 1 else None
@@ -119,6 +124,18 @@ class Planner:
         free_lower, free_upper = p.bounds(base, base_free=True)
         search = s.params(w[0], nm[0], d[0], q, base, base_z, others, w_joint=0.0, w_base=1.0, reach=(w, nm, d))
         placer.search(jax.random.key(seed), x0[:-1], free_lower, free_upper, search)
+        if self.checker is not None:
+            for count, compactions, fine in ((8, 1, False), (64, 1, False), (64, 3, False), (1, 3, True)):
+                self.checker(np.repeat(base[None], count, axis=0), q, w, nm, d, params, compactions, fine)
+            ws = self.scene.workspace
+            box = [jnp.asarray([ws[0, 0], ws[1, 0], -np.pi]), jnp.asarray([ws[0, 1], ws[1, 1], np.pi])]
+            placer.search_bases(
+                jax.random.key(seed),
+                jnp.asarray(base),
+                jnp.asarray(base),
+                *box,
+                self.checker.arguments(q, w, nm, d, params),
+            )
 
     def path_arrays(self, k: int):
         """Waypoints, normals and laying directions [M_k, 3] of tool-path k."""
@@ -140,7 +157,7 @@ class Planner:
         """Every step (or the first `max_steps`); `progress(tool-paths finished)` is called after each step."""
         t0 = time.perf_counter()
         inst, robot, s = self.instance, self.robot, self.solver
-        placer = BasePlacer(s, seed)
+        placer = BasePlacer(s, seed, self.checker)
         tl = build_timeline(inst, airs, sequences)
         n = len(airs)
         base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
@@ -148,6 +165,7 @@ class Planner:
         centers = np.full((n, robot.spheres.radii.shape[0], 3), 1e3)  # absent AIRs are far away
         path_plan: dict[int, np.ndarray] = {}  # air -> [M, 10] planned solutions of its present tool-path
         failures = []
+        placed_by: dict[str, int] = {}
 
         def others(i):
             return np.concatenate([centers[j] for j in range(n) if j != i], axis=0) if n > 1 else None
@@ -159,6 +177,7 @@ class Planner:
         def place(i, k, base_prev, q_prev):
             w, nm, d = self.path_arrays(k)
             got = placer.place(base_prev, q_prev, base_z[i], airs[i].mobile, others(i), w, nm, d)
+            placed_by[got.how] = placed_by.get(got.how, 0) + 1
             if got.path is not None:
                 path_plan[i] = np.asarray(got.path.x)
             else:
@@ -215,7 +234,7 @@ class Planner:
         bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
         t_end = time.perf_counter()
         seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "placing": placing, "total": t_end - t0}
-        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements)
+        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by)
 
     def _follow(self, i, k, m, x_prev, planned, base_z, others, w, nm, d):
         """Waypoint m > 0 of tool-path k, the base pinned: the tool-path's plan if it is still clear, else a

@@ -39,6 +39,7 @@ import numpy as np
 from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.reach import REACH_FRACTION, ArmReach, arc_frames, wrist_range
 from fpjax.kinematics.robots import ARM_DOF, Robot
+from fpjax.kinematics.roller import roller_contact
 from fpjax.kinematics.spheres import cross_clearances, self_clearances, world_centers
 from fpjax.kinematics.transforms import planar_pose
 from fpjax.planning.scene import Scene, base_corners
@@ -160,32 +161,21 @@ class StepProblem:
     def objective(self, x, p: StepParams):
         return x[-1]
 
-    def contact(self, x, p: StepParams):
-        from fpjax.kinematics.roller import roller_contact
-
-        return roller_contact(
-            self.transforms(x, p.base_z)[-1], p.waypoint, p.normal, p.direction, self.robot.roller_radius
-        )
-
     def equality(self, x, p: StepParams):
-        T = self.transforms(x, p.base_z)[-1]
-        c = self.contact(x, p)
-        y_r = T[:3, 1]
+        return self.equality_at(self.transforms(x, p.base_z), p)
+
+    def equality_at(self, T, p: StepParams):
+        """h [5] from the link transforms T [L, 4, 4] of the pose."""
+        c = roller_contact(T[-1], p.waypoint, p.normal, p.direction, self.robot.roller_radius)
+        y_r = T[-1, :3, 1]
         return jnp.concatenate([c.p_end_effector - p.waypoint, jnp.stack([y_r @ p.direction, y_r @ -p.normal])])
 
-    def inequality(self, x, p: StepParams):
+    def pose_rows(self, T, p: StepParams) -> list:
+        """The rows of `inequality` that depend on the arm's pose alone (from its link transforms T [L, 4,
+        4]), in its order: the roller [3], self pairs, other AIRs, the part, the floor; obstacles last
+        (when the scene has them): [roller, self, air, part, floor, obstacle or None]."""
         lim, sc, sp = self.limits, self.scene, self.robot.spheres
-        t = x[-1]
-        q = x[N_BASE : N_BASE + N_JOINTS]
-        dq = (q - p.q_prev) / lim.joint_cap
-        motion_joint = jnp.concatenate([p.w_joint * dq - t, -p.w_joint * dq - t])
-        dyaw = _wrap(x[2] - p.base_prev[2])
-        dxy = jnp.sqrt(jnp.sum((x[:2] - p.base_prev[:2]) ** 2) + 1e-18)
-        motion_base = jnp.stack(
-            [p.w_base * dxy / BASE_TRANSLATION_CAP - t, p.w_base * jnp.abs(dyaw) / BASE_YAW_CAP - t]
-        )
-        T = self.transforms(x, p.base_z)
-        c = self.contact(x, p)
+        c = roller_contact(T[-1], p.waypoint, p.normal, p.direction, self.robot.roller_radius)
         d_lo, d_hi = lim.deformation
         roller = jnp.stack(
             [
@@ -198,19 +188,34 @@ class StepProblem:
         radii = jnp.asarray(sp.radii)
         on_part, not_base = self._masks()
         margin = CLEARANCE_MARGIN
-        parts = [
-            motion_joint,
-            motion_base,
+        obstacle = None
+        if sc.obstacle_field is not None:
+            obstacle = margin + FIELD_MARGIN - sc.obstacle_field.clearances(centers, radii)
+        return [
             roller,
             margin - self_clearances(sp, centers),
             margin - cross_clearances(centers, radii, p.others, p.others_radii).ravel(),
             margin + FIELD_MARGIN - sc.part_field.clearances(centers[on_part], radii[on_part]),
             margin - (centers[not_base, 2] - radii[not_base] - sc.floor_z),
-            self._footprint(x),
-            self.reach_rows(T, p),
+            obstacle,
         ]
-        if sc.obstacle_field is not None:
-            parts.append(margin + FIELD_MARGIN - sc.obstacle_field.clearances(centers, radii))
+
+    def inequality(self, x, p: StepParams):
+        lim = self.limits
+        t = x[-1]
+        q = x[N_BASE : N_BASE + N_JOINTS]
+        dq = (q - p.q_prev) / lim.joint_cap
+        motion_joint = jnp.concatenate([p.w_joint * dq - t, -p.w_joint * dq - t])
+        dyaw = _wrap(x[2] - p.base_prev[2])
+        dxy = jnp.sqrt(jnp.sum((x[:2] - p.base_prev[:2]) ** 2) + 1e-18)
+        motion_base = jnp.stack(
+            [p.w_base * dxy / BASE_TRANSLATION_CAP - t, p.w_base * jnp.abs(dyaw) / BASE_YAW_CAP - t]
+        )
+        T = self.transforms(x, p.base_z)
+        *pose, obstacle = self.pose_rows(T, p)
+        parts = [motion_joint, motion_base, *pose, self.fixture_row(x), self.reach_rows(T, p)]
+        if obstacle is not None:
+            parts.append(obstacle)
         return jnp.concatenate(parts)
 
     def inequality_names(self, n_others: int, reach_count: int) -> list[str]:
@@ -228,7 +233,7 @@ class StepProblem:
 
     EQUALITY_NAMES = ("position_x", "position_y", "position_z", "yaw_error", "roll_error")
 
-    def _footprint(self, x):
+    def fixture_row(self, x):
         """The base box beyond one of the footprint hull's edges: the largest, over the edges, of the
         corners' smallest distance past it (a convex keep-out; exact for a box facing an edge)."""
         h = jnp.asarray(self.scene.footprint)

@@ -1,0 +1,168 @@
+"""The batched whole-tool-path check of candidate bases (planning/candidates.py) against independent
+references: the validator (numpy forward kinematics, the part's triangles) for every chain it calls
+complete, a brute-force enumeration of chains for its dynamic programme, and cases that break one thing:
+another AIR standing on a waypoint, a base out of reach, a base on the fixture."""
+
+import itertools
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.planning.base import base_guess, complete_chains, ring_guesses
+from fpjax.planning.candidates import best_chain
+from fpjax.planning.validate import PartModel, validate
+
+pytestmark = pytest.mark.xdist_group("patch_plan")  # the patch's planner is built on that worker
+
+TOOLPATH = 2  # of the patch: L1-P08, five waypoints on the dome's side
+
+
+@pytest.fixture(scope="module")
+def ring(patch_plan):
+    """The ring of bases around the tool-path checked in one call: (part, planner, bases, params, check)."""
+    part, planner, _, _, _ = patch_plan
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    placer_center = planner.problem.scene.part_points[:, :2].mean(axis=0)
+    bases = np.array([base_guess(placer_center, w.mean(axis=0)), *ring_guesses(placer_center, w.mean(axis=0))])
+    base_z = float(planner.robot.base_size[2])
+    params = planner.solver.params(w[0], nm[0], d[0], np.zeros(6), bases[0], base_z, None)
+    got = planner.checker(bases, np.zeros(6), w, nm, d, params)
+    return part, planner, bases, params, got
+
+
+def validate_chain(part, planner, base, joints, k):
+    """The validator's report of one AIR laying tool-path k from `base` with joints [M, 6]."""
+    inst = part.instance
+    m = len(joints)
+    waypoints = [inst.waypoints[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
+    normals = [inst.normals[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
+    return validate(
+        planner.robot,
+        np.array([planner.robot.base_size[2]]),
+        np.broadcast_to(base, (m, 1, 3)).copy(),
+        np.asarray(joints)[:, None, :],
+        [[(k, j)] for j in range(m)],
+        waypoints,
+        normals,
+        [None],
+        PartModel.of(part),
+    )
+
+
+def test_every_chain_calledcomplete_chains_validates_and_costs_its_largest_step(ring):
+    part, planner, bases, _, got = ring
+    m = len(planner.path_arrays(TOOLPATH)[0])
+    assert got.x.shape == (len(bases), m, 10) and got.violation.shape == (len(bases), m)
+    done = complete_chains(got)
+    assert done.sum() >= 8  # from most of the ring the arm lays the whole tool-path
+    for i in np.flatnonzero(done):
+        joints = got.x[i, :, 3:9]
+        report = validate_chain(part, planner, bases[i], joints, TOOLPATH)
+        assert report.feasible, report.violations[:3]
+        assert report.worst["position_error"] <= 1e-9
+        largest = np.max(np.abs(np.diff(joints, axis=0))) / planner.problem.limits.joint_cap
+        assert got.cost[i] == pytest.approx(largest, abs=1e-12)
+        np.testing.assert_allclose(got.x[i, 1:, -1], np.max(np.abs(np.diff(joints, axis=0)), axis=1), atol=1e-12)
+        assert got.transition[i] == pytest.approx(np.max(np.abs(joints[0])), abs=1e-12)  # from q_prev = 0
+
+
+def test_a_batch_gives_what_each_candidate_gives_alone(ring):
+    _, planner, bases, params, got = ring
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    for i in (0, 5, 11):
+        alone = planner.checker(bases[i : i + 1], np.zeros(6), w, nm, d, params)
+        assert alone.lead[0] == got.lead[i]
+        np.testing.assert_allclose(alone.x[0], got.x[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(alone.violation[0], got.violation[i], rtol=0, atol=1e-12)
+
+
+def test_an_air_standing_on_a_waypoint_stops_every_chain_there(ring):
+    _, planner, bases, params, got = ring
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    done = np.flatnonzero(complete_chains(got))
+    # A 1 cm sphere of another AIR where the roller's centre must be on waypoint 3 (4 cm above it along n);
+    # waypoint 2 is 8 cm away, farther than the roller's 5 cm spheres, the sphere and the margin.
+    lift = planner.problem.roller_lift
+    blocked = params._replace(
+        others=jnp.asarray((w[3] + lift * nm[3])[None]), others_radii=jnp.asarray(np.array([0.01]))
+    )
+    stopped = planner.checker(bases[done], np.zeros(6), w, nm, d, blocked)
+    np.testing.assert_array_equal(stopped.lead, np.full(len(done), 3))
+    assert np.all(np.isinf(stopped.cost)) and not complete_chains(stopped).any()
+
+
+def test_bases_out_of_reach_or_on_the_fixture_lay_nothing(ring):
+    _, planner, bases, params, _ = ring
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    out = np.asarray(w[0][:2]) / np.linalg.norm(w[0][:2])
+    far = np.array([*(w[0][:2] + 3.0 * out), np.arctan2(-out[1], -out[0])])  # 3 m beyond the first waypoint
+    centre = np.array([0.0, 0.0, 0.0])  # under the dome: the base box inside the part's footprint
+    got = planner.checker(np.array([far, centre]), np.zeros(6), w, nm, d, params)
+    np.testing.assert_array_equal(got.lead, [0, 0])
+    assert np.all(np.isinf(got.cost))
+
+
+def brute_force(qs, valid, real, q_prev, cap, max_step):
+    """(lead, best cost + 1e-3 transition) over every chain, by enumeration."""
+    M, N = valid.shape
+    count = int(real.sum())
+    lead, best = 0, np.inf
+    for chain in itertools.product(range(N), repeat=M):
+        steps = [np.max(np.abs(qs[m + 1, chain[m + 1]] - qs[m, chain[m]])) / cap for m in range(count - 1)]
+        laid = 0
+        for m in range(count):
+            if not valid[m, chain[m]] or (m > 0 and steps[m - 1] > max_step):
+                break
+            laid = m + 1
+        lead = max(lead, laid)
+        if laid == count:
+            cost = max(steps, default=0.0)
+            best = min(best, cost + 1e-3 * np.max(np.abs(qs[0, chain[0]] - q_prev)) / cap)
+    return lead, best
+
+
+def test_the_dynamic_programme_finds_the_chains_enumeration_finds():
+    rng = np.random.default_rng(0)
+    for case in range(40):
+        M, N = 4, 3
+        count = 4 if case % 2 else 3  # every other case pads its last waypoint
+        qs = rng.uniform(-1.0, 1.0, (M, N, 6))
+        valid = rng.uniform(size=(M, N)) < 0.7
+        real = np.arange(M) < count
+        valid |= ~real[:, None]
+        q_prev = rng.uniform(-1.0, 1.0, 6)
+        lead, cost, transition, chain = (np.asarray(a) for a in best_chain(qs, valid, real, q_prev, 1.0, 1.2))
+        want_lead, want_best = brute_force(qs, valid, real, q_prev, 1.0, 1.2)
+        assert int(lead) == want_lead, case
+        if np.isinf(want_best):
+            assert np.isinf(cost), case
+            continue
+        assert float(cost) + 1e-3 * float(transition) == pytest.approx(want_best, abs=1e-12), case
+        chosen = [np.max(np.abs(qs[m + 1, chain[m + 1]] - qs[m, chain[m]])) for m in range(count - 1)]
+        assert max(chosen) == pytest.approx(float(cost), abs=1e-12) and all(valid[m, chain[m]] for m in range(M))
+
+
+def test_the_base_search_scored_by_the_batched_check_finds_a_base_that_lays_the_tool_path(ring):
+    import jax
+
+    from fpjax.planning.base import BasePlacer
+
+    _, planner, _, params, _ = ring
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    placer = BasePlacer(planner.solver, 0, planner.checker)
+    out = np.asarray(w[0][:2]) / np.linalg.norm(w[0][:2])
+    start = np.array([*(w[0][:2] + 2.5 * out), np.arctan2(-out[1], -out[0])])  # 2.5 m out: lays nothing
+    ws = planner.scene.workspace
+    lower, upper = jnp.asarray([ws[0, 0], ws[1, 0], -np.pi]), jnp.asarray([ws[0, 1], ws[1, 1], np.pi])
+    args = planner.checker.arguments(np.zeros(6), w, nm, d, params)
+    before = planner.checker(start[None], np.zeros(6), w, nm, d, params)
+    assert before.lead[0] == 0
+    population = np.asarray(
+        placer.search_bases(jax.random.key(0), jnp.asarray(start), jnp.asarray(start), lower, upper, args)
+    )
+    assert population.shape == (64, 3)
+    assert np.all((population >= np.asarray(lower)) & (population <= np.asarray(upper)))
+    got = planner.checker(population, np.zeros(6), w, nm, d, params)
+    assert complete_chains(got)[0]  # the search's best lays the whole tool-path

@@ -51,7 +51,7 @@ def validate_chain(part, planner, base, joints, k):
     )
 
 
-def test_every_chain_calledcomplete_chains_validates_and_costs_its_largest_step(ring):
+def test_every_chain_called_complete_validates_and_costs_its_largest_step(ring):
     part, planner, bases, _, got = ring
     m = len(planner.path_arrays(TOOLPATH)[0])
     assert got.x.shape == (len(bases), m, 10) and got.violation.shape == (len(bases), m)

@@ -87,12 +87,12 @@ class Placement:
     how: str = "serial"  # "previous", "candidates", "search" (the batched check's a, b, c) or "serial"
 
 
-def base_motion(bases, base_prev) -> np.ndarray:
-    """[C]: Eq. 14's base motion of each base [C, 3] from `base_prev` [3]."""
-    bases = np.asarray(bases, np.float64).reshape(-1, N_BASE)
-    dxy = np.linalg.norm(bases[:, :2] - np.asarray(base_prev)[:2], axis=1) / BASE_TRANSLATION_CAP
-    dyaw = np.abs(np.arctan2(np.sin(bases[:, 2] - base_prev[2]), np.cos(bases[:, 2] - base_prev[2]))) / BASE_YAW_CAP
-    return np.maximum(dxy, dyaw)
+def base_motion(bases, base_prev, xp=np):
+    """[C]: Eq. 14's base motion of each base [C, 3] from `base_prev` [3] (`xp`: numpy or jax.numpy)."""
+    bases = xp.reshape(xp.asarray(bases, np.float64), (-1, N_BASE))
+    dxy = xp.linalg.norm(bases[:, :2] - base_prev[:2], axis=1) / BASE_TRANSLATION_CAP
+    dyaw = xp.abs(xp.arctan2(xp.sin(bases[:, 2] - base_prev[2]), xp.cos(bases[:, 2] - base_prev[2]))) / BASE_YAW_CAP
+    return xp.maximum(dxy, dyaw)
 
 
 def local_bases(base_prev, point) -> list[np.ndarray]:
@@ -227,10 +227,28 @@ def ring_guesses(scene_center, point) -> list[np.ndarray]:
     return out
 
 
+def _cma_es(key, dim: int, population: int, std: float, generations: int, score):
+    """evosax's CMA-ES in unit-scaled coordinates: `generations` of ask, `score` (u [population, dim] ->
+    fitness [population]) and tell. Returns (the best u [dim], the mean [dim], a final sample [population,
+    dim])."""
+    es = CMA_ES(population_size=population, solution=jnp.zeros(dim))
+    es_params = es.default_params.replace(std_init=std)
+
+    def generation(state, key):
+        k1, k2 = jax.random.split(key)
+        u, state = es.ask(k1, state, es_params)
+        state, _ = es.tell(k2, u, score(u), state, es_params)
+        return state, None
+
+    k0, k1, k2 = jax.random.split(key, 3)
+    state = es.init(k0, jnp.zeros(dim), es_params)
+    state, _ = jax.lax.scan(generation, state, jax.random.split(k1, generations))
+    u, _ = es.ask(k2, state, es_params)
+    return state.best_solution, state.mean, u
+
+
 def _search(problem: StepProblem, key, mean, lower, upper, params):
     """CMA-ES over z = [base, joints] (the epigraph variable fixed at 0): [P, 9] final population and fitness."""
-    es = CMA_ES(population_size=SEARCH_POPULATION, solution=jnp.zeros(N_BASE + N_JOINTS))
-    es_params = es.default_params.replace(std_init=SEARCH_STD)
     lo, hi = lower[:-1], upper[:-1]
     scale = jnp.where(hi > lo, hi - lo, 1.0)
 
@@ -238,27 +256,17 @@ def _search(problem: StepProblem, key, mean, lower, upper, params):
         x = jnp.concatenate([z, jnp.zeros(1)])
         g = problem.inequality(x, params)[2 * N_JOINTS + 2 :]  # the constraints proper, not the epigraph rows
         h = problem.equality(x, params)
-        dxy = jnp.linalg.norm(z[:2] - params.base_prev[:2])
-        dyaw = jnp.abs(jnp.arctan2(jnp.sin(z[2] - params.base_prev[2]), jnp.cos(z[2] - params.base_prev[2])))
-        return jnp.maximum(dxy, dyaw) + PENALTY * (jnp.sum(jnp.maximum(g, 0.0) ** 2) + jnp.sum(h**2))
+        motion = base_motion(z[:N_BASE], params.base_prev, xp=jnp)[0]
+        return motion + PENALTY * (jnp.sum(jnp.maximum(g, 0.0) ** 2) + jnp.sum(h**2))
 
     def to_box(u):  # the search runs in unit-scaled coordinates, mapped into the box
         return jnp.clip(mean + u * scale, lo, hi)
 
-    def generation(state, key):
-        k1, k2 = jax.random.split(key)
-        u, state = es.ask(k1, state, es_params)
-        z = jax.vmap(to_box)(u)
-        fit = jax.vmap(fitness)(z)
-        state, _ = es.tell(k2, u, fit, state, es_params)
-        return state, None
+    def score(u):
+        return jax.vmap(fitness)(jax.vmap(to_box)(u))
 
-    k0, k1, k2 = jax.random.split(key, 3)
-    state = es.init(k0, jnp.zeros(N_BASE + N_JOINTS), es_params)
-    state, _ = jax.lax.scan(generation, state, jax.random.split(k1, SEARCH_GENERATIONS))
-    u, _ = es.ask(k2, state, es_params)
-    u = jnp.concatenate([state.best_solution[None], state.mean[None], u])
-    z = jax.vmap(to_box)(u)
+    best, centre, u = _cma_es(key, N_BASE + N_JOINTS, SEARCH_POPULATION, SEARCH_STD, SEARCH_GENERATIONS, score)
+    z = jax.vmap(to_box)(jnp.concatenate([best[None], centre[None], u]))
     return z, jax.vmap(fitness)(z)
 
 
@@ -267,34 +275,21 @@ def _check_search(problem: StepProblem, key, mean, base_prev, lower, upper, args
     scored by the batched whole-tool-path check (`check_paths` with `args`, as `PathChecker.arguments` makes
     them) and the base motion from `base_prev`. Returns the final population [P, 3] (best, mean, then a
     sample)."""
-    es = CMA_ES(population_size=CHECK_POPULATION, solution=jnp.zeros(N_BASE))
-    es_params = es.default_params.replace(std_init=CHECK_STD)
     scale = upper - lower
+    count = args[-2]
 
     def to_box(u):
         return jnp.clip(mean + u * scale, lower, upper)
 
-    def fitness(bases):
+    def score(u):
+        bases = jax.vmap(to_box)(u)
         got = check_paths(problem, bases, *args, config=config)
-        count = args[-2]
-        dxy = jnp.linalg.norm(bases[:, :2] - base_prev[None, :2], axis=1)
-        dyaw = jnp.abs(jnp.arctan2(jnp.sin(bases[:, 2] - base_prev[2]), jnp.cos(bases[:, 2] - base_prev[2])))
         whole = jnp.isfinite(got.cost) & (got.violation.max(axis=1) <= FEASIBLE)
         laid = jnp.where(whole, count, jnp.minimum(got.lead, count - 1))
-        return jnp.maximum(dxy / BASE_TRANSLATION_CAP, dyaw / BASE_YAW_CAP) + LEAD_PENALTY * (1.0 - laid / count)
+        return base_motion(bases, base_prev, xp=jnp) + LEAD_PENALTY * (1.0 - laid / count)
 
-    def generation(state, key):
-        k1, k2 = jax.random.split(key)
-        u, state = es.ask(k1, state, es_params)
-        state, _ = es.tell(k2, u, fitness(jax.vmap(to_box)(u)), state, es_params)
-        return state, None
-
-    k0, k1, k2 = jax.random.split(key, 3)
-    state = es.init(k0, jnp.zeros(N_BASE), es_params)
-    state, _ = jax.lax.scan(generation, state, jax.random.split(k1, CHECK_GENERATIONS))
-    u, _ = es.ask(k2, state, es_params)
-    u = jnp.concatenate([state.best_solution[None], state.mean[None], u[:-2]])
-    return jax.vmap(to_box)(u)
+    best, centre, u = _cma_es(key, N_BASE, CHECK_POPULATION, CHECK_STD, CHECK_GENERATIONS, score)
+    return jax.vmap(to_box)(jnp.concatenate([best[None], centre[None], u[:-2]]))
 
 
 class BasePlacer:
@@ -416,53 +411,45 @@ class BasePlacer:
         )
         got = check(bases)
         tried = 1 + len(bases)
-        done = complete_chains(got)
-        if done.any():
-            best = _least_motion(got, base_prev, done)
+        best = _least_motion(got, base_prev)
+        if best is not None:
             move = got.x[best, 0, :N_BASE] - base_prev
             shorter = np.array([base_prev + f * move for f in SHORTER])
             near = check(shorter)
             tried += len(shorter)
-            near_done = complete_chains(near)
-            if near_done.any():
-                return self._checked(near, _least_motion(near, base_prev, near_done), tried, "candidates")
+            nearer = _least_motion(near, base_prev)
+            if nearer is not None:
+                return self._checked(near, nearer, tried, "candidates")
             return self._checked(got, best, tried, "candidates")
         frames = self.problem.reach_targets(wp, nm, dr)
         if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):
             return None
         # The candidates that lay the most, moved away from and towards the first waypoint they fail (the arm
-        # at its stretch or fold there, as `_shifted` below), in one call.
-        lead = got.lead
-        leaders = np.argsort(-lead, kind="stable")[:2]
+        # at its stretch or fold there, as `_shifted` below), in one call; then the first candidates with the
+        # roller also pressed near either bound.
+        leaders = np.argsort(-got.lead, kind="stable")[:2]
         shifted = []
         for i in leaders:
             b = got.x[i, 0, :N_BASE]  # as checked: inside the workspace
-            away = b[:2] - wp[min(int(lead[i]), len(wp) - 1), :2]
+            away = b[:2] - wp[min(int(got.lead[i]), len(wp) - 1), :2]
             away = away / max(float(np.linalg.norm(away)), 1e-9)
             shifted += [np.array([*(b[:2] + f * away), b[2]]) for f in SHIFTS]
-        shifted = np.array(shifted)
-        near = check(shifted)
-        tried += len(shifted)
-        near_done = complete_chains(near)
-        if near_done.any():
-            return self._checked(near, _least_motion(near, base_prev, near_done), tried, "candidates")
-        pressed = check(bases, compactions=3)  # the roller also pressed near either bound
-        tried += len(bases)
-        pressed_done = complete_chains(pressed)
-        if pressed_done.any():
-            return self._checked(pressed, _least_motion(pressed, base_prev, pressed_done), tried, "candidates")
+        for more, compactions in ((np.array(shifted), 1), (bases, 3)):
+            near = check(more, compactions=compactions)
+            tried += len(more)
+            i = _least_motion(near, base_prev)
+            if i is not None:
+                return self._checked(near, i, tried, "candidates")
         lower = jnp.asarray([ws[0, 0], ws[1, 0], base_prev[2] - np.pi])
         upper = jnp.asarray([ws[0, 1], ws[1, 1], base_prev[2] + np.pi])
         self.key, key = jax.random.split(self.key)
         args = self.checker.arguments(q_prev, wp, nm, dr, params)
         mean = jnp.asarray(got.x[leaders[0], 0, :N_BASE])
         population = np.asarray(self.search_bases(key, mean, jnp.asarray(base_prev), lower, upper, args))
-        got = check(population)
+        found = check(population)
         tried += len(population)
-        done = complete_chains(got)
-        if done.any():
-            return self._checked(got, _least_motion(got, base_prev, done), tried, "search")
-        return None
+        i = _least_motion(found, base_prev)
+        return None if i is None else self._checked(found, i, tried, "search")
 
     def _checked(self, got: PathCheck, i: int, tried: int, how: str) -> Placement:
         path = PathSolution(got.x[i], got.violation[i])
@@ -555,7 +542,11 @@ def complete_chains(got: PathCheck) -> np.ndarray:
     return np.isfinite(got.cost) & (got.lead == got.x.shape[1]) & np.all(got.violation <= FEASIBLE, axis=1)
 
 
-def _least_motion(got: PathCheck, base_prev, done) -> int:
-    """Of the complete candidates, the least base motion (to 1 mm), then the smallest joint change."""
+def _least_motion(got: PathCheck, base_prev) -> int | None:
+    """Of the complete candidates, the one of least base motion (to 1 mm), then smallest joint change; None
+    when none is complete."""
+    done = complete_chains(got)
+    if not done.any():
+        return None
     motion = np.where(done, np.round(base_motion(got.x[:, 0, :N_BASE], base_prev), 3), np.inf)
     return int(np.lexsort((np.where(done, got.cost, np.inf), motion))[0])

@@ -19,6 +19,12 @@ from fpjax.allocation.chromosome import (
     tcx,
 )
 
+# Jitted, the layer sizes and AIR count static, as the search runs them: one compilation per shape
+# instead of one per array operation run eagerly (the operators' test runs them eagerly: compiling
+# TCX for every shape costs more than it saves).
+_sweep = jax.jit(sweep_chromosome, static_argnums=(2, 3))
+_decode = jax.jit(decode, static_argnums=1)
+
 
 def assert_valid(chrom, layer_sizes, n_airs):
     perm = np.asarray(chrom.perm)
@@ -30,7 +36,7 @@ def assert_valid(chrom, layer_sizes, n_airs):
         assert counts[:, z].sum() == size and (counts[:, z] >= 0).all()
         offset += size
     # Decoding: every tool-path to exactly one AIR, and each AIR's sequence goes layer by layer.
-    air = np.asarray(decode(chrom, layer_sizes))
+    air = np.asarray(_decode(chrom, layer_sizes))
     assert air.shape == perm.shape and ((air >= 0) & (air < n_airs)).all()
     layer = np.repeat(np.arange(len(layer_sizes)), layer_sizes)
     for i in range(n_airs):
@@ -69,7 +75,7 @@ def test_sweep_seeds_are_feasible_with_any_reach(shape):
     centroids = jnp.asarray(rng.normal(size=(n, 3)))
     reachable = jnp.asarray(rng.random((n_airs, n)) < 0.5)
     for around in (True, False):
-        chrom = sweep_chromosome(jax.random.key(seed), centroids, layer_sizes, n_airs, jnp.bool_(around), reachable)
+        chrom = _sweep(jax.random.key(seed), centroids, layer_sizes, n_airs, jnp.bool_(around), reachable)
         assert_valid(chrom, layer_sizes, n_airs)
 
 

@@ -13,6 +13,9 @@ from experiments.paper_case import write_report
 from fpjax.cli import main
 
 
+# The tests of the module's quick case study 2 run on one worker (so it runs once), the one that plans the
+# session's dome patch: the study plans the dome with the same robot and AIR count, so its Stage 2 reads
+# the patch's distance field and compiled kernels from memory instead of compiling them again.
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "case_study_2-quick"
@@ -47,7 +50,7 @@ def check_case_report(out, code, module, paper_chosen, paper_best_makespan):
     assert f"python -m experiments.{module} --quick" in report
 
 
-@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
+@pytest.mark.xdist_group("patch_plan")  # with the patch plan (quick_run)
 def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
     out, code = quick_run
     check_case_report(
@@ -72,7 +75,7 @@ def test_quick_case_study_1_writes_both_stages_figures_and_report(tmp_path):
     assert "| best min_distance, paper | - | 1.660 | - |" in (out / "report.md").read_text()
 
 
-@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
+@pytest.mark.xdist_group("patch_plan")  # with the patch plan (quick_run)
 def test_report_follows_the_files_and_a_finished_run_is_skipped(quick_run, tmp_path, capsys):
     out, _ = quick_run
     # Resumed: both stages are found done (same settings), so nothing is recomputed and the files stay.
@@ -97,7 +100,7 @@ def test_experiment_command_refuses_an_unknown_study(capsys):
     assert "unknown study 'case_study_9'" in capsys.readouterr().err
 
 
-@pytest.mark.xdist_group("quick_run")  # the module's quick case study 2, run once
+@pytest.mark.xdist_group("patch_plan")  # with the patch plan (quick_run)
 def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the_bound(quick_run, tmp_path):
     out = tmp_path / "cs3"
     assert case_study_3.main(dataclasses.replace(case_study_3.QUICK, out=str(out))) == 0

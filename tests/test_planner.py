@@ -1,6 +1,7 @@
 """Stage 2 end to end on a small patch of the dome: planned, validated independently, and the reports of
 a plan that breaks a constraint and of a tool-path out of reach."""
 
+import dataclasses
 import json
 
 import jax.numpy as jnp
@@ -12,8 +13,9 @@ from fpjax.cli import main
 from fpjax.config import identical_airs
 from fpjax.instance_file import save_instance
 from fpjax.kinematics.robots import load_robot
+from fpjax.planning import problem as problem_module
 from fpjax.planning.planner import Planner, plan_data
-from fpjax.planning.problem import N_BASE, N_JOINTS
+from fpjax.planning.problem import N_BASE, N_JOINTS, problem_key
 from fpjax.planning.validate import validate_plan
 from tests.instances import PATCH_SEQUENCES, patch_instance
 
@@ -84,13 +86,49 @@ def test_padded_path_solve_equals_the_unpadded_one(planned):
     np.testing.assert_array_equal(np.asarray(failed.x[1:]), np.broadcast_to(failed.x[0], failed.x[1:].shape))
 
 
-def test_warm_up_compiles_every_kernel_a_plan_uses(dome_part):
+def test_a_second_planner_of_the_same_robot_traces_no_kernel_and_plans_the_same(planned):
+    # A study warms a Planner up and then plans with another of the same part and robot; a sweep plans one
+    # part several times: the kernels are traced once a process (problem.jit_with_fields), and the plan
+    # from the second planner is the first one's, bit for bit.
+    import jax
+
+    part, planner, airs, result = planned
+    traced = []
+
+    def listener(event, duration, fun_name=None, **_):
+        if event == "/jax/core/compile/jaxpr_trace_duration":
+            traced.append(fun_name)
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    try:
+        second = Planner(part.instance, part.mesh, load_robot())
+        again = second.plan(airs, PATCH_SEQUENCES, max_steps=8)
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listener)
+    # Nor is the distance field built again (the same points and settings: the same field).
+    assert Planner(part.instance, part.mesh, load_robot()).scene.part_field is second.scene.part_field
+    kernels = {"_solve_waypoints", "check_paths", "_check_search", "_search", "_violation"}
+    assert kernels & set(problem_module._kernel_names()) == kernels  # they are the shared ones
+    assert not kernels & set(traced), sorted(set(traced) & kernels)
+    np.testing.assert_array_equal(again.joints, result.joints[:8])
+    np.testing.assert_array_equal(again.bases, result.bases[:8])
+    # Another robot (the roller 1 cm larger) gets kernels of its own.
+    robot = load_robot()
+    other = Planner(part.instance, part.mesh, dataclasses.replace(robot, roller_radius=robot.roller_radius + 0.01))
+    assert problem_key(other.problem) != problem_key(planner.problem)
+
+
+def test_warm_up_compiles_every_kernel_a_plan_uses(dome_part, monkeypatch):
     # Experiments warm a Planner up in a thread while Stage 1 runs; the plan must then compile nothing
     # big (its kernels compile in seconds; what is left are tiny programs such as a key split). A program
     # read from the session's persistent cache counts with the time its compiling took (it would have
-    # been compiled without the cache).
+    # been compiled without the cache). The kernels earlier tests traced in this process are set aside,
+    # so that the warm-up has to build every one.
+    from collections import OrderedDict
+
     import jax
 
+    monkeypatch.setattr(problem_module, "_kernels", OrderedDict())
     inst = patch_instance(dome_part)
     planner = Planner(inst, dome_part[1], load_robot())
     planner.warm_up(2)

@@ -14,6 +14,8 @@ Two accelerations, both built once on the host:
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import jax
@@ -94,24 +96,24 @@ class DistanceField:
         it from every point hold `cap` (a k-d tree query bounded by it: 3 to 5x faster on the built-in
         parts' 1 cm fields). min(distance, cap) is still 1-Lipschitz, so the interpolant keeps its error
         bound against it; a caller that needs clearances of spheres of radius r only up to `cap` - r
-        loses nothing."""
-        from scipy.spatial import cKDTree
-
+        loses nothing. The last `FIELDS_KEPT` fields built are kept: the same points and settings again
+        give the same (immutable) field without the query."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if len(pts) == 0:
             raise ValueError("a distance field needs at least one point")
         if not spacing > 0:
             raise ValueError(f"spacing must be positive, got {spacing}")
-        corner = pts.min(axis=0) - margin
-        dims = tuple(int(d) for d in np.ceil((pts.max(axis=0) + margin - corner) / spacing).astype(int) + 1)
-        axes = [corner[i] + spacing * np.arange(dims[i]) for i in range(3)]
-        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         if cap is not None and not cap > 0:
             raise ValueError(f"cap must be positive, got {cap}")
-        bound = np.inf if cap is None else float(cap)
-        values = cKDTree(pts).query(nodes, distance_upper_bound=bound, workers=-1)[0]  # inf beyond the bound
-        values = np.minimum(values, bound).reshape(dims)
-        return DistanceField(jnp.asarray(corner), jnp.asarray(float(spacing)), jnp.asarray(values))
+        key = (hashlib.sha256(pts.tobytes()).hexdigest(), len(pts), float(spacing), float(margin), cap)
+        field = _fields.get(key)
+        if field is None:
+            field = _fields[key] = _build_field(pts, float(spacing), float(margin), cap)
+            while len(_fields) > FIELDS_KEPT:
+                _fields.popitem(last=False)
+        else:
+            _fields.move_to_end(key)
+        return field
 
     def distances(self, x):
         """[...]: the interpolated distance at positions x [..., 3]."""
@@ -136,3 +138,19 @@ class DistanceField:
 
 
 jax.tree_util.register_dataclass(DistanceField, data_fields=["corner", "spacing", "values"], meta_fields=[])
+
+FIELDS_KEPT = 4  # distance fields a process keeps: a part's planners (a study's warm-up and plan, a sweep) build one
+_fields: OrderedDict = OrderedDict()  # (points' digest, spacing, margin, cap) -> DistanceField
+
+
+def _build_field(pts, spacing: float, margin: float, cap: float | None) -> DistanceField:
+    from scipy.spatial import cKDTree
+
+    corner = pts.min(axis=0) - margin
+    dims = tuple(int(d) for d in np.ceil((pts.max(axis=0) + margin - corner) / spacing).astype(int) + 1)
+    axes = [corner[i] + spacing * np.arange(dims[i]) for i in range(3)]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    bound = np.inf if cap is None else float(cap)
+    values = cKDTree(pts).query(nodes, distance_upper_bound=bound, workers=-1)[0]  # inf beyond the bound
+    values = np.minimum(values, bound).reshape(dims)
+    return DistanceField(jnp.asarray(corner), jnp.asarray(spacing), jnp.asarray(values))

@@ -28,8 +28,10 @@ validator, which measures exactly.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from typing import NamedTuple
 
 import jax
@@ -271,17 +273,67 @@ def scene_arguments(scene) -> tuple:
     return scene.part_field, scene.obstacle_field, footprint
 
 
+KERNELS_KEPT = 64  # compiled kernels a process keeps (each for every shape it was called with)
+_kernels: OrderedDict = OrderedDict()  # (function, problem_key) -> jitted kernel, least recently used first
+
+
+def problem_key(problem: StepProblem) -> tuple:
+    """What a kernel of `problem` reads besides its scene's fields: the robot's kinematics, spheres, roller
+    and base (a digest of their numbers), the limits, the floor's height and whether there are obstacles.
+    Problems with equal keys share their compiled kernels (`jit_with_fields`)."""
+    r, ch, sp = problem.robot, problem.robot.chain, problem.robot.spheres
+    digest = hashlib.sha256()
+    for a in (ch.origins, ch.axes, ch.lower, ch.upper, sp.link, sp.centers, sp.radii, sp.self_pairs):
+        digest.update(np.ascontiguousarray(a, np.float64).tobytes())
+    digest.update(repr((ch.link_names, ch.joint_names, ch.joint_types, sp.link_names)).encode())
+    digest.update(np.asarray([r.roller_radius, r.roller_length, *r.base_size], np.float64).tobytes())
+    return digest.hexdigest(), problem.limits, float(problem.scene.floor_z), problem.scene.obstacle_field is None
+
+
+def _kernel_names() -> list[str]:
+    """The names of the kernels this process keeps (for tests)."""
+    return [k.__name__ for k in _kernels.values()]
+
+
+def _function_key(fn):
+    if isinstance(fn, partial):
+        return fn.func, fn.args, tuple(sorted(fn.keywords.items()))
+    return fn
+
+
 def jit_with_fields(problem: StepProblem, fn):
     """`jax.jit` of fn(problem, *args) that passes what the problem reads of its scene as arguments
     (`scene_arguments`), not as constants compiled in: the distance fields would make every cached
     kernel tens of megabytes (the dome's 1 cm field is 26 MB), and the footprint would make the kernels
     of one part and robot differ with the part's points (a mesh read back from its STL has other hull
-    edges), so that none is read back from the compilation cache."""
+    edges), so that none is read back from the compilation cache.
+    The jitted kernel is shared by every problem of the same `problem_key` in this process (the planner
+    of a study's warm-up and of its plan, the plans of a sweep): traced once, not once per planner. It
+    sees a problem whose scene holds its fields alone, so a kernel that read anything else of the scene
+    (which the key does not cover) fails as it is traced."""
+    key = (_function_key(fn), problem_key(problem))
+    compiled = _kernels.get(key)
+    if compiled is None:
+        bare = dataclasses.replace(
+            problem.scene,
+            part_points=None,
+            obstacle_points=None,
+            part_field=None,
+            obstacle_field=None,
+            footprint=None,
+            workspace=None,
+        )
+        view = dataclasses.replace(problem, scene=bare)
 
-    def kernel(fields, *args):
-        return fn(problem.with_fields(fields), *args)
+        def kernel(fields, *args):
+            return fn(view.with_fields(fields), *args)
 
-    kernel.__name__ = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__", "kernel")
-    compiled = jax.jit(kernel)
+        kernel.__name__ = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__", "kernel")
+        compiled = jax.jit(kernel)
+        _kernels[key] = compiled
+        while len(_kernels) > KERNELS_KEPT:
+            _kernels.popitem(last=False)
+    else:
+        _kernels.move_to_end(key)
     fields = scene_arguments(problem.scene)
     return lambda *args: compiled(fields, *args)

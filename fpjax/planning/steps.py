@@ -63,13 +63,17 @@ class PathSolution(NamedTuple):
     violation: jax.Array  # [M] each waypoint's largest violation (inf where it was not solved)
 
 
+def _centers(problem: StepProblem, x, base_z):
+    return problem.centers(x, base_z)
+
+
 class StepSolver:
     def __init__(self, problem: StepProblem, reach_count: int, config: SolverConfig = STEP_CONFIG):
         self.problem = problem
         self.reach_count = reach_count  # rows of StepParams.reach_targets: the instance's most waypoints
         self.config = config
         self._solve = jit_with_fields(problem, partial(_solve_waypoints, config=config))
-        self.centers = jax.jit(problem.centers)
+        self.centers = jit_with_fields(problem, _centers)
 
     def _padded(self, arrays, m: int):
         pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)

@@ -118,6 +118,36 @@ def test_a_second_planner_of_the_same_robot_traces_no_kernel_and_plans_the_same(
     assert problem_key(other.problem) != problem_key(planner.problem)
 
 
+def test_one_frozen_config_sets_every_part_of_stage_2(planned):
+    # PlannerConfig reaches the step problem's limits, the solver's budgets, the batched check's sampling
+    # and the base placement's settings; it is frozen, and its defaults are what `plan` used before.
+    from fpjax.planning.base import BasePlacer, base_guess, local_bases
+    from fpjax.planning.candidates import PathCheckConfig
+    from fpjax.planning.config import PlacementConfig, PlannerConfig
+    from fpjax.planning.problem import Limits
+    from fpjax.planning.solver import SolverConfig
+
+    part, planner, _, _ = planned
+    assert planner.config == PlannerConfig()
+    config = PlannerConfig(
+        limits=Limits(pitch_deg=40.0),
+        solver=SolverConfig(outer_iterations=7),
+        check=PathCheckConfig(pitches=5),
+        placement=PlacementConfig(stand_off=1.2, local_steps=(0.3,), local_bearings_deg=(0.0, 90.0)),
+    )
+    other = Planner(part.instance, part.mesh, load_robot(), config)
+    assert other.problem.limits.pitch_deg == 40.0 and other.solver.config.outer_iterations == 7
+    assert other.checker.config.pitches == 5
+    assert BasePlacer(other.solver, 0, other.checker, config.placement).config.stand_off == 1.2
+    w = part.instance.waypoints[0, 0]
+    centre = np.zeros(2)
+    assert np.linalg.norm(base_guess(centre, w, config.placement)[:2] - w[:2]) == pytest.approx(1.2)
+    assert np.linalg.norm(base_guess(centre, w)[:2] - w[:2]) == pytest.approx(0.9)  # the default stand-off
+    assert len(local_bases(np.zeros(3), w, config.placement)) == 4  # 1 step x 2 bearings x (kept, turned)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.placement.stand_off = 1.0
+
+
 def test_warm_up_compiles_every_kernel_a_plan_uses(dome_part, monkeypatch):
     # Experiments warm a Planner up in a thread while Stage 1 runs; the plan must then compile nothing
     # big (its kernels compile in seconds; what is left are tiny programs such as a key split). A program

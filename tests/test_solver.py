@@ -7,6 +7,7 @@ import pytest
 from scipy.optimize import minimize
 
 import fpjax.kinematics  # noqa: F401  (float64)
+from fpjax.planning import solver as al
 from fpjax.planning.solver import CONVERGED, MAX_ITERATIONS, SolverConfig, solve
 
 PROBLEMS = {
@@ -70,6 +71,33 @@ def test_infeasible_problem_is_reported_not_hidden():
     # The violation stops falling after the first outer iteration; the stall exit ends the start
     # `stall_iterations` (4) iterations later instead of spending the whole budget of 12.
     assert int(sol.outer_iterations) == 5
+
+
+def test_init_and_step_run_by_hand_are_the_solver():
+    # The outer loop as pure functions over a named state: init, then step while running, run one jitted
+    # outer iteration at a time from Python, ends where `solve` ends, bit for bit; each step's state holds
+    # the multipliers and penalty of the update rules (lam_g >= 0, mu grown by 10 while the violation
+    # falls by less than 75 %).
+    f, g, h, x0, lo, hi = PROBLEMS["disc and a line"]
+    problem = al.Problem(lambda x, _: f(x), lambda x, _: g(x), lambda x, _: h(x))
+    x0, lower, upper = (jnp.broadcast_to(jnp.asarray(a, jnp.float64), (3,)) for a in (x0, lo, hi))
+    whole = jax.jit(lambda x: solve(*problem, x, lower, upper))(x0)
+    step = jax.jit(lambda state: al.step(state, problem, lower, upper))
+    state = al.init(problem, x0, lower, upper)
+    assert isinstance(state, al.ALState) and int(state.iteration) == 0 and float(state.step) == np.inf
+    mus = [float(state.mu)]
+    while bool(al.running(state)):
+        before = state
+        state = step(state)
+        grown = float(state.violation) > 0.25 * float(before.violation)
+        assert float(state.mu) == (min(10 * float(before.mu), 1e12) if grown else float(before.mu))
+        assert np.all(np.asarray(state.lam_g) >= 0.0)
+        mus.append(float(state.mu))
+    by_hand = al.solution(state, problem)
+    assert int(by_hand.outer_iterations) == int(whole.outer_iterations) == len(mus) - 1 > 1
+    for a, b in zip(by_hand, whole):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert int(by_hand.status) == CONVERGED
 
 
 def test_ik_to_fk_targets_succeeds_99_percent_with_multistart():

@@ -5,11 +5,11 @@ tool-path in batched calls (planning/candidates.py), first success wins:
 a. the previous base pose alone (no base motion), finely sampled and at three compactions;
 b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path, in
    one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
-   joint change along it; then the bases between that one and the previous one (`SHORTER`), in one call.
-   When none lays it: the two that lay the most, moved `SHIFTS` away from and towards the first waypoint
+   joint change along it; then the bases between that one and the previous one (`PlacementConfig.shorter`), in one call.
+   When none lays it: the two that lay the most, moved `shifts` away from and towards the first waypoint
    they fail; then the same candidates at three compactions;
 c. (mobile) evosax's CMA-ES over the base pose, each generation's population scored by that batched check
-   (fitness: the base motion plus `LEAD_PENALTY` times the share of the waypoints not laid), from the
+   (fitness: the base motion plus `lead_penalty` times the share of the waypoints not laid), from the
    candidate of b that lays the most.
 Every candidate is kept inside the workspace, as the solver's box keeps a base.
 The tool-path's plan is then the checked chain of exact poses. When none of these plans the whole
@@ -26,7 +26,7 @@ success wins:
 3. a ring of bases around the tool-path (`ring_guesses`), nearest the previous base first, with the
    reach rows and placing margins below, then without them;
 4. the base of the candidate that planned the most waypoints, moved away from and towards the first
-   waypoint it failed (`SHIFTS`).
+   waypoint it failed (`shifts`).
 A candidate succeeds when the whole tool-path is reachable from it: `solve_path` plans every waypoint
 with the base pinned, against the other AIRs' present poses. A base from which some waypoint is
 certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1. When no
@@ -48,6 +48,7 @@ from evosax.algorithms import CMA_ES
 from fpjax.kinematics.ik import roller_solutions
 from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.planning.candidates import PathCheck, PathCheckConfig, PathChecker, check_paths
+from fpjax.planning.config import DEFAULT_PLACEMENT, PlacementConfig
 from fpjax.planning.problem import (
     ANGLE_MARGIN,
     BASE_TRANSLATION_CAP,
@@ -58,24 +59,6 @@ from fpjax.planning.problem import (
     jit_with_fields,
 )
 from fpjax.planning.steps import FEASIBLE, PathSolution, StepSolver, feasible
-
-REACH_GUESS = (0.0, 0.2, 1.5, 0.0, 0.1, 0.0)  # rad: the arm bent over, roller pointing down, ahead of the base
-STAND_OFF = 0.9  # m: base centre to waypoint, in x y, of the guess straight out from the waypoint
-SEARCH_POPULATION = 48
-SEARCH_GENERATIONS = 40
-SEARCH_STD = 0.3
-PENALTY = 1e3
-CANDIDATES = 3  # polished per search run
-PATHS_PER_BASE = 4  # first-waypoint solutions of one base whose whole tool-path is tried
-SHIFTS = (0.1, -0.1, 0.2, -0.2)  # m: the last resort's base moves away from (+) a waypoint it cannot reach
-LOCAL_STEPS = (0.1, 0.2, 0.35, 0.5)  # m: `local_bases` moves the base this far
-LOCAL_BEARINGS_DEG = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)  # from the direction towards the tool-path
-LOCAL_TURN = 0.3  # rad: `local_bases` also turns the base this much towards the tool-path
-SHORTER = (0.2, 0.35, 0.5, 0.65, 0.8, 0.9)  # fractions of the chosen move tried instead of all of it
-CHECK_POPULATION = 64
-CHECK_GENERATIONS = 6
-CHECK_STD = 0.15  # of the workspace's extent
-LEAD_PENALTY = 10.0
 
 
 @dataclass(frozen=True)
@@ -95,16 +78,17 @@ def base_motion(bases, base_prev, xp=np):
     return xp.maximum(dxy, dyaw)
 
 
-def local_bases(base_prev, point) -> list[np.ndarray]:
-    """Bases `LOCAL_STEPS` away from `base_prev` at `LOCAL_BEARINGS_DEG` from the direction towards `point`,
-    the yaw kept or turned `LOCAL_TURN` towards the point's bearing."""
+def local_bases(base_prev, point, config: PlacementConfig = DEFAULT_PLACEMENT) -> list[np.ndarray]:
+    """Bases `config.local_steps` away from `base_prev` [3] at `config.local_bearings_deg` from the direction
+    towards `point` [3], the yaw kept or turned `config.local_turn` towards the point's bearing: 2 x steps x
+    bearings bases [3]."""
     base_prev = np.asarray(base_prev, np.float64)
     toward = np.asarray(point[:2]) - base_prev[:2]
     angle = np.arctan2(toward[1], toward[0])
-    turn = LOCAL_TURN * np.sign(np.arctan2(np.sin(angle - base_prev[2]), np.cos(angle - base_prev[2])) or 1.0)
+    turn = config.local_turn * np.sign(np.arctan2(np.sin(angle - base_prev[2]), np.cos(angle - base_prev[2])) or 1.0)
     out = []
-    for step in LOCAL_STEPS:
-        for bearing in np.radians(LOCAL_BEARINGS_DEG):
+    for step in config.local_steps:
+        for bearing in np.radians(config.local_bearings_deg):
             xy = base_prev[:2] + step * np.array([np.cos(angle + bearing), np.sin(angle + bearing)])
             out += [np.array([*xy, base_prev[2]]), np.array([*xy, base_prev[2] + turn])]
     return out
@@ -114,13 +98,12 @@ def _wrap(a):
     return np.arctan2(np.sin(a), np.cos(a))
 
 
-LEAN_DEG = 40.0  # the second family of reaching guesses leans the roller this far from -n towards -z
-
-
-def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) -> list[np.ndarray]:
+def arm_guesses(
+    problem: StepProblem, base, base_z, waypoint, normal, q_prev, config: PlacementConfig = DEFAULT_PLACEMENT
+) -> list[np.ndarray]:
     """Starting joints: the previous ones, then reaching poses from planar inverse kinematics of the arm
     (joint 1 turned to the wrist; shoulder, elbow and wrist bends in that vertical plane putting the wrist
-    where the roller needs it, approaching along -n or leant `LEAN_DEG` towards the vertical; elbow
+    where the roller needs it, approaching along -n or leant `config.lean_deg` towards the vertical; elbow
     forward and back), each with the roller's axis in four directions (the orientation constraints pick
     one), then the fixed reaching pose."""
     arm = problem.arm
@@ -133,7 +116,7 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
     lower, upper = problem.robot.lower, problem.robot.upper
     out = [np.asarray(q_prev, float)]
     bearing = 0.0
-    for lean in (0.0, np.radians(LEAN_DEG)):
+    for lean in (0.0, np.radians(config.lean_deg)):
         side = np.cross(normal, [0.0, 0.0, 1.0])
         if lean and np.linalg.norm(side) < 1e-6:
             continue  # a vertical normal: leaning changes nothing
@@ -161,19 +144,16 @@ def arm_guesses(problem: StepProblem, base, base_z, waypoint, normal, q_prev) ->
             q5 = _wrap(tool_tilt - q2 - q3)
             for q6 in (0.0, np.pi / 2, -np.pi / 2, np.pi):
                 out.append(np.clip(np.array([bearing, q2, q3, 0.0, q5, q6]), lower, upper))
-    q = np.array(REACH_GUESS)
+    q = np.array(config.reach_guess, float)
     q[0] = bearing
     out.append(q)
     return out
 
 
-IK_PITCHES = 19  # pitches sampled for the closed-form guesses
-IK_GUESSES = 3
-IK_MARGIN = np.radians(1.0)  # inside the joint limits
-
-
-def ik_guesses(problem: StepProblem, base, base_z, frames, q_prev) -> list[np.ndarray]:
-    """Up to `IK_GUESSES` joint vectors that lay a tool-path's first waypoint exactly from `base`
+def ik_guesses(
+    problem: StepProblem, base, base_z, frames, q_prev, config: PlacementConfig = DEFAULT_PLACEMENT
+) -> list[np.ndarray]:
+    """Up to `config.ik_guesses` joint vectors that lay a tool-path's first waypoint exactly from `base`
     (inverse kinematics, kinematics/ik.py, over sampled pitches), each from a family of
     solutions (elbow, arm turned back, wrist bend, roller axis) that stays within the joint limits at
     every waypoint of the tool-path, so that following it on does not have to change branch: first the
@@ -185,8 +165,9 @@ def ik_guesses(problem: StepProblem, base, base_z, frames, q_prev) -> list[np.nd
     frames[:, 0] -= np.array([base[0], base[1], base_z])
     frames = frames @ to_base.T
     pitch = np.radians(problem.limits.pitch_deg) - 10 * ANGLE_MARGIN
-    q, _ = roller_solutions(problem.arm, frames, np.linspace(-pitch, pitch, IK_PITCHES))  # [M, P, S, 6]
-    lower, upper = problem.robot.lower + IK_MARGIN, problem.robot.upper - IK_MARGIN
+    q, _ = roller_solutions(problem.arm, frames, np.linspace(-pitch, pitch, config.ik_pitches))  # [M, P, S, 6]
+    margin = np.radians(config.ik_margin_deg)
+    lower, upper = problem.robot.lower + margin, problem.robot.upper - margin
     slack = np.min(np.minimum(q - lower, upper - q)[..., [1, 2, 4]], axis=-1)
     slack = np.where(np.all((q >= lower) & (q <= upper), axis=-1), slack, -np.inf)  # [M, P, S]
     path_slack = np.min(np.max(slack, axis=1), axis=0)  # [S]: the family's worst waypoint, best pitch each
@@ -200,29 +181,30 @@ def ik_guesses(problem: StepProblem, base, base_z, frames, q_prev) -> list[np.nd
     for family, p in ranked:
         if all(np.max(np.abs(first[p, family] - first[pp, ff])) > 1e-3 for ff, pp in picked):
             picked.append((family, p))
-        if len(picked) == IK_GUESSES:
+        if len(picked) == config.ik_guesses:
             break
     return [first[p, family] for family, p in picked]
 
 
-def base_guess(scene_center, waypoint) -> np.ndarray:
-    """A base straight out from the part's centre through the waypoint, STAND_OFF away, facing it."""
+def base_guess(scene_center, waypoint, config: PlacementConfig = DEFAULT_PLACEMENT) -> np.ndarray:
+    """[3]: a base straight out from the part's centre [2] through the waypoint [3], `config.stand_off`
+    away, facing it."""
     u = np.asarray(waypoint[:2]) - scene_center
     u = u / max(np.linalg.norm(u), 1e-9)
-    xy = np.asarray(waypoint[:2]) + STAND_OFF * u
+    xy = np.asarray(waypoint[:2]) + config.stand_off * u
     return np.array([xy[0], xy[1], np.arctan2(-u[1], -u[0])])
 
 
-def ring_guesses(scene_center, point) -> list[np.ndarray]:
-    """Bases facing `point` from bearings up to 60 degrees either side of straight out, at 0.8 to 1.2 times
-    the stand-off."""
+def ring_guesses(scene_center, point, config: PlacementConfig = DEFAULT_PLACEMENT) -> list[np.ndarray]:
+    """15 bases [3] facing `point` from bearings up to 60 degrees either side of straight out, at 0.8 to 1.2
+    times the stand-off."""
     u = np.asarray(point[:2]) - scene_center
     angle = np.arctan2(u[1], u[0])
     out = []
     for turn in np.radians([0.0, 30.0, -30.0, 60.0, -60.0]):
         for scale in (1.0, 0.8, 1.2):
             a = angle + turn
-            xy = np.asarray(point[:2]) + scale * STAND_OFF * np.array([np.cos(a), np.sin(a)])
+            xy = np.asarray(point[:2]) + scale * config.stand_off * np.array([np.cos(a), np.sin(a)])
             out.append(np.array([xy[0], xy[1], a + np.pi]))
     return out
 
@@ -247,7 +229,7 @@ def _cma_es(key, dim: int, population: int, std: float, generations: int, score)
     return state.best_solution, state.mean, u
 
 
-def _search(problem: StepProblem, key, mean, lower, upper, params):
+def _search(problem: StepProblem, key, mean, lower, upper, params, config: PlacementConfig):
     """CMA-ES over z = [base, joints] (the epigraph variable fixed at 0): [P, 9] final population and fitness."""
     lo, hi = lower[:-1], upper[:-1]
     scale = jnp.where(hi > lo, hi - lo, 1.0)
@@ -257,7 +239,7 @@ def _search(problem: StepProblem, key, mean, lower, upper, params):
         g = problem.inequality(x, params)[2 * N_JOINTS + 2 :]  # the constraints proper, not the epigraph rows
         h = problem.equality(x, params)
         motion = base_motion(z[:N_BASE], params.base_prev, xp=jnp)[0]
-        return motion + PENALTY * (jnp.sum(jnp.maximum(g, 0.0) ** 2) + jnp.sum(h**2))
+        return motion + config.penalty * (jnp.sum(jnp.maximum(g, 0.0) ** 2) + jnp.sum(h**2))
 
     def to_box(u):  # the search runs in unit-scaled coordinates, mapped into the box
         return jnp.clip(mean + u * scale, lo, hi)
@@ -265,12 +247,15 @@ def _search(problem: StepProblem, key, mean, lower, upper, params):
     def score(u):
         return jax.vmap(fitness)(jax.vmap(to_box)(u))
 
-    best, centre, u = _cma_es(key, N_BASE + N_JOINTS, SEARCH_POPULATION, SEARCH_STD, SEARCH_GENERATIONS, score)
+    dim = N_BASE + N_JOINTS
+    best, centre, u = _cma_es(key, dim, config.search_population, config.search_std, config.search_generations, score)
     z = jax.vmap(to_box)(jnp.concatenate([best[None], centre[None], u]))
     return z, jax.vmap(fitness)(z)
 
 
-def _check_search(problem: StepProblem, key, mean, base_prev, lower, upper, args, config: PathCheckConfig):
+def _check_search(
+    problem: StepProblem, key, mean, base_prev, lower, upper, args, config: PathCheckConfig, placement: PlacementConfig
+):
     """CMA-ES over the base pose [3] from `mean`, unit-scaled in the box lower, upper [3], each population
     scored by the batched whole-tool-path check (`check_paths` with `args`, as `PathChecker.arguments` makes
     them) and the base motion from `base_prev`. Returns the final population [P, 3] (best, mean, then a
@@ -286,20 +271,29 @@ def _check_search(problem: StepProblem, key, mean, base_prev, lower, upper, args
         got = check_paths(problem, bases, *args, config=config)
         whole = jnp.isfinite(got.cost) & (got.violation.max(axis=1) <= FEASIBLE)
         laid = jnp.where(whole, count, jnp.minimum(got.lead, count - 1))
-        return base_motion(bases, base_prev, xp=jnp) + LEAD_PENALTY * (1.0 - laid / count)
+        return base_motion(bases, base_prev, xp=jnp) + placement.lead_penalty * (1.0 - laid / count)
 
-    best, centre, u = _cma_es(key, N_BASE, CHECK_POPULATION, CHECK_STD, CHECK_GENERATIONS, score)
+    p = placement
+    best, centre, u = _cma_es(key, N_BASE, p.check_population, p.check_std, p.check_generations, score)
     return jax.vmap(to_box)(jnp.concatenate([best[None], centre[None], u[:-2]]))
 
 
 class BasePlacer:
-    def __init__(self, solver: StepSolver, seed: int = 0, checker: PathChecker | None = None):
+    def __init__(
+        self,
+        solver: StepSolver,
+        seed: int = 0,
+        checker: PathChecker | None = None,
+        config: PlacementConfig = DEFAULT_PLACEMENT,
+    ):
         self.solver = solver
         self.problem = solver.problem
-        self.search = jit_with_fields(self.problem, _search)
+        self.config = config
+        self.search = jit_with_fields(self.problem, partial(_search, config=config))
         self.checker = checker
         if checker is not None:
-            self.search_bases = jit_with_fields(self.problem, partial(_check_search, config=checker.config))
+            check = partial(_check_search, config=checker.config, placement=config)
+            self.search_bases = jit_with_fields(self.problem, check)
         self.key = jax.random.key(seed)
         self.center = self.problem.scene.part_points[:, :2].mean(axis=0)
 
@@ -320,11 +314,13 @@ class BasePlacer:
         # The reaching guesses are planar inverse kinematics of an arm built like fpjax-6dof: for any other
         # arm they are rough, and its exact solutions go first too.
         ik_first = ik_first or not problem.arm.closed_form
-        guesses = [np.concatenate([base, q, [1.0]]) for q in arm_guesses(problem, base, base_z, wp[0], nm[0], q_start)]
+        arm = arm_guesses(problem, base, base_z, wp[0], nm[0], q_start, self.config)
+        guesses = [np.concatenate([base, q, [1.0]]) for q in arm]
 
         @cache
         def exact() -> list[np.ndarray]:
-            return [np.concatenate([base, q, [1.0]]) for q in ik_guesses(problem, base, base_z, frames, q_start)]
+            qs = ik_guesses(problem, base, base_z, frames, q_start, self.config)
+            return [np.concatenate([base, q, [1.0]]) for q in qs]
 
         def exact_starts():  # solved when first needed: an earlier start often plans the tool-path
             yield from exact()
@@ -357,7 +353,7 @@ class BasePlacer:
                 return path, tried
             self._keep_partial(path, violation)
             paths_checked += 1
-            if paths_checked == PATHS_PER_BASE:
+            if paths_checked == self.config.paths_per_base:
                 return None, tried
         return None, tried
 
@@ -407,14 +403,16 @@ class BasePlacer:
             return None
         point = wp.mean(axis=0)
         bases = np.array(
-            local_bases(base_prev, wp[0]) + [base_guess(self.center, point)] + ring_guesses(self.center, point)
+            local_bases(base_prev, wp[0], self.config)
+            + [base_guess(self.center, point, self.config)]
+            + ring_guesses(self.center, point, self.config)
         )
         got = check(bases)
         tried = 1 + len(bases)
         best = _least_motion(got, base_prev)
         if best is not None:
             move = got.x[best, 0, :N_BASE] - base_prev
-            shorter = np.array([base_prev + f * move for f in SHORTER])
+            shorter = np.array([base_prev + f * move for f in self.config.shorter])
             near = check(shorter)
             tried += len(shorter)
             nearer = _least_motion(near, base_prev)
@@ -433,7 +431,7 @@ class BasePlacer:
             b = got.x[i, 0, :N_BASE]  # as checked: inside the workspace
             away = b[:2] - wp[min(int(got.lead[i]), len(wp) - 1), :2]
             away = away / max(float(np.linalg.norm(away)), 1e-9)
-            shifted += [np.array([*(b[:2] + f * away), b[2]]) for f in SHIFTS]
+            shifted += [np.array([*(b[:2] + f * away), b[2]]) for f in self.config.shifts]
         for more, compactions in ((np.array(shifted), 1), (bases, 3)):
             near = check(more, compactions=compactions)
             tried += len(more)
@@ -457,7 +455,7 @@ class BasePlacer:
 
     def _shifted(self, base_z, q_prev, others, wp, nm, dr, frames):
         """The base of the plan that lays the most waypoints, moved towards and away from the first waypoint
-        it fails (SHIFTS, in x y; yaw kept): a tool-path whose every candidate stops at one waypoint
+        it fails (`PlacementConfig.shifts`, in x y; yaw kept): a tool-path whose every candidate stops at one waypoint
         usually has the arm at its folded or stretched limit there (measured: the curved panel's L2-P07,
         every one of 144 candidates stopped at waypoint 7 with the elbow at its limit)."""
         x = np.asarray(self._partial.x[0])
@@ -465,7 +463,7 @@ class BasePlacer:
         away = base[:2] - target[:2]
         away = away / max(float(np.linalg.norm(away)), 1e-9)
         tried = 0
-        for shift in SHIFTS:
+        for shift in self.config.shifts:
             b = np.array([*(base[:2] + shift * away), base[2]])
             path, n = self._path_from(np.concatenate([b, x[N_BASE:]]), b, base_z, q_prev, others, wp, nm, dr, frames)
             tried += n
@@ -486,13 +484,13 @@ class BasePlacer:
         params = s.params(
             wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others, w_joint=0.0, w_base=1.0, reach=(wp, nm, dr)
         )
-        guess = base_guess(self.center, wp.mean(axis=0))
+        guess = base_guess(self.center, wp.mean(axis=0), self.config)
         for mean_base in (base_prev, guess):
             self.key, key = jax.random.split(self.key)
-            q_mean = arm_guesses(self.problem, mean_base, base_z, wp[0], nm[0], q_prev)[1]
+            q_mean = arm_guesses(self.problem, mean_base, base_z, wp[0], nm[0], q_prev, self.config)[1]
             z, fit = self.search(key, jnp.asarray(np.concatenate([mean_base, q_mean])), lower, upper, params)
             z, fit = np.asarray(z), np.asarray(fit)
-            for i in np.argsort(fit)[:CANDIDATES]:
+            for i in np.argsort(fit)[: self.config.candidates]:
                 sol = s.solve_step(jnp.asarray(np.concatenate([z[i], [1.0]])), lower, upper, params)
                 tried += 1
                 if not feasible(sol):
@@ -505,13 +503,13 @@ class BasePlacer:
                         return self._result(path, cand, tried)
         # Last resort: a ring of bases around the tool-path, nearest to the previous base first; then the
         # ring again without the reach rows and the placing margins (they are heuristics, and can be wrong).
-        ring = ring_guesses(self.center, wp.mean(axis=0))
+        ring = ring_guesses(self.center, wp.mean(axis=0), self.config)
         ring = sorted(ring, key=lambda b: np.linalg.norm(b[:2] - base_prev[:2]))
         loose_lower, loose_upper = self.problem.bounds(base_prev, base_free=True, placing=False)
         loose = params._replace(w_reach=jnp.asarray(0.0))
         for lo, hi, prm in ((lower, upper, params), (loose_lower, loose_upper, loose)):
             for b in ring:
-                for q in arm_guesses(self.problem, b, base_z, wp[0], nm[0], q_prev)[1:2]:
+                for q in arm_guesses(self.problem, b, base_z, wp[0], nm[0], q_prev, self.config)[1:2]:
                     sol = s.solve_step(jnp.asarray(np.concatenate([b, q, [1.0]])), lo, hi, prm)
                     tried += 1
                     if not feasible(sol):

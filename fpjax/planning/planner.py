@@ -26,7 +26,8 @@ from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 from fpjax.planning.base import BasePlacer, arm_guesses, base_guess
 from fpjax.planning.candidates import PathChecker
-from fpjax.planning.problem import DEFAULT_LIMITS, N_BASE, N_JOINTS, Limits, StepProblem, jit_with_fields
+from fpjax.planning.config import PlannerConfig
+from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem, jit_with_fields
 from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FAR, FEASIBLE, StepSolver, feasible
@@ -76,6 +77,9 @@ def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, ins
     )
 
 
+DEFAULT_CONFIG = PlannerConfig()
+
+
 def _reach(robot: Robot) -> float:
     """Base top to the roller's centre with every joint at zero (the arm's length)."""
     from fpjax.kinematics.fk import rest_transforms
@@ -91,16 +95,24 @@ class Planner:
     """Compiled once per robot and scene; `plan` runs any allocation of that instance."""
 
     def __init__(
-        self, instance: Instance, mesh, robot: Robot, limits: Limits = DEFAULT_LIMITS, scene: Scene | None = None
+        self,
+        instance: Instance,
+        mesh,
+        robot: Robot,
+        config: PlannerConfig = DEFAULT_CONFIG,
+        scene: Scene | None = None,
     ):
-        self.instance, self.robot = instance, robot
+        """`mesh`: the part's (trimesh) or None (the tool-paths' tow bands stand for it); `config`: every
+        setting of Stage 2 (planning/config.py); `scene`: a scene built already (build_scene)."""
+        self.instance, self.robot, self.config = instance, robot, config
         self.scene = scene or build_scene(instance, mesh, _reach(robot), float(np.max(robot.spheres.radii)))
-        self.problem = StepProblem(robot, self.scene, limits)
-        self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1])
+        self.problem = StepProblem(robot, self.scene, config.limits)
+        self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1], config=config.solver)
         p = self.problem
         # The batched whole-tool-path check needs the closed-form inverse kinematics; other arms are placed
         # by the serial search alone.
-        self.checker = PathChecker(p, instance.waypoints.shape[1]) if p.arm.closed_form else None
+        reach_count = instance.waypoints.shape[1]
+        self.checker = PathChecker(p, reach_count, config.check) if p.arm.closed_form else None
         self._violation = jit_with_fields(p, _violation)
         self._directions = {}
 
@@ -111,8 +123,8 @@ class Planner:
         s, p = self.solver, self.problem
         w, nm, d = self.path_arrays(0)
         base_z = np.float64(self.robot.base_size[2])  # as `plan` passes it: a numpy scalar, not a weak float
-        placer = BasePlacer(s, seed, self.checker)
-        base = base_guess(placer.center, w[0])
+        placer = BasePlacer(s, seed, self.checker, self.config.placement)
+        base = base_guess(placer.center, w[0], self.config.placement)
         q = np.zeros(N_JOINTS)
         others = np.full(((n_airs - 1) * len(self.robot.spheres.radii), 3), FAR) if n_airs > 1 else None
         params = s.params(w[0], nm[0], d[0], q, base, base_z, others)
@@ -157,7 +169,8 @@ class Planner:
         """Every step (or the first `max_steps`); `progress(tool-paths finished)` is called after each step."""
         t0 = time.perf_counter()
         inst, robot, s = self.instance, self.robot, self.solver
-        placer = BasePlacer(s, seed, self.checker)
+        placement = self.config.placement
+        placer = BasePlacer(s, seed, self.checker, placement)
         tl = build_timeline(inst, airs, sequences)
         n = len(airs)
         base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
@@ -195,10 +208,12 @@ class Planner:
                 set_pose(i, np.concatenate([parked, np.zeros(N_JOINTS), [0.0]]))
                 continue
             w0 = self.path_arrays(seq[0])[0][0]
-            base = (
-                np.array([*airs[i].position[:2], airs[i].yaw]) if not airs[i].mobile else base_guess(placer.center, w0)
-            )
-            q = arm_guesses(self.problem, base, base_z[i], w0, self.path_arrays(seq[0])[1][0], np.zeros(N_JOINTS))[1]
+            if airs[i].mobile:
+                base = base_guess(placer.center, w0, placement)
+            else:
+                base = np.array([*airs[i].position[:2], airs[i].yaw])
+            n0 = self.path_arrays(seq[0])[1][0]
+            q = arm_guesses(self.problem, base, base_z[i], w0, n0, np.zeros(N_JOINTS), placement)[1]
             got = place(i, seq[0], base, q)
             set_pose(i, got.x)
         t_first = time.perf_counter()
@@ -251,9 +266,8 @@ class Planner:
                 return cand, True
             starts.append(cand)
         starts.append(x_prev)
-        starts += [
-            np.concatenate([base, q, [1.0]]) for q in arm_guesses(self.problem, base, base_z, w[m], nm[m], q_prev)[1:]
-        ]
+        guesses = arm_guesses(self.problem, base, base_z, w[m], nm[m], q_prev, self.config.placement)
+        starts += [np.concatenate([base, q, [1.0]]) for q in guesses[1:]]
         best, best_v = x_prev, np.inf
         for x0 in starts:
             sol = s.solve_step(jnp.asarray(x0), lower, upper, params)

@@ -166,3 +166,23 @@ def test_the_base_search_scored_by_the_batched_check_finds_a_base_that_lays_the_
     assert np.all((population >= np.asarray(lower)) & (population <= np.asarray(upper)))
     got = planner.checker(population, np.zeros(6), w, nm, d, params)
     assert complete_chains(got)[0]  # the search's best lays the whole tool-path
+
+
+def test_the_far_ring_stands_farther_out_and_faces_the_tool_path():
+    # The ring tried when the near candidates lay nothing (base.py's b): straight out from the part's
+    # centre through the point and 30 deg either side, at 1.3 and 1.5 times the 0.9 m stand-off, each
+    # base facing the point (hand-worked: the point at (0, 0.5), the centre at the origin).
+    from fpjax.planning.config import PlacementConfig
+
+    config = PlacementConfig()
+    point = np.array([0.0, 0.5, 0.1])
+    far = np.array(ring_guesses(np.zeros(2), point, config, config.far_scales, config.far_bearings_deg))
+    assert far.shape == (6, 3)
+    np.testing.assert_allclose(far[0], [0.0, 0.5 + 1.3 * 0.9, np.pi / 2 + np.pi], atol=1e-12)
+    np.testing.assert_allclose(far[1], [0.0, 0.5 + 1.5 * 0.9, np.pi / 2 + np.pi], atol=1e-12)
+    a = np.radians(120.0)  # 30 deg to the left of straight out (+y)
+    np.testing.assert_allclose(far[2, :2], [1.3 * 0.9 * np.cos(a), 0.5 + 1.3 * 0.9 * np.sin(a)], atol=1e-12)
+    distance = np.linalg.norm(far[:, :2] - point[:2], axis=1)
+    np.testing.assert_allclose(distance, 0.9 * np.array([1.3, 1.5] * 3), atol=1e-12)
+    facing = np.stack([np.cos(far[:, 2]), np.sin(far[:, 2])], axis=1)
+    np.testing.assert_allclose(np.sum(facing * (point[:2] - far[:, :2]), axis=1), distance, atol=1e-12)

@@ -7,7 +7,8 @@ b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses
    one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
    joint change along it; then the bases between that one and the previous one (`PlacementConfig.shorter`), in one call.
    When none lays it: the two that lay the most, moved `shifts` away from and towards the first waypoint
-   they fail; then the same candidates at three compactions;
+   they fail; then the ring farther out (`far_scales`, `far_bearings_deg`); then the candidates of b at
+   three compactions;
 c. (mobile) evosax's CMA-ES over the base pose, each generation's population scored by that batched check
    (fitness: the base motion plus `lead_penalty` times the share of the waypoints not laid), from the
    candidate of b that lays the most.
@@ -195,14 +196,20 @@ def base_guess(scene_center, waypoint, config: PlacementConfig = DEFAULT_PLACEME
     return np.array([xy[0], xy[1], np.arctan2(-u[1], -u[0])])
 
 
-def ring_guesses(scene_center, point, config: PlacementConfig = DEFAULT_PLACEMENT) -> list[np.ndarray]:
-    """15 bases [3] facing `point` from bearings up to 60 degrees either side of straight out, at 0.8 to 1.2
-    times the stand-off."""
+def ring_guesses(
+    scene_center,
+    point,
+    config: PlacementConfig = DEFAULT_PLACEMENT,
+    scales=(1.0, 0.8, 1.2),
+    bearings_deg=(0.0, 30.0, -30.0, 60.0, -60.0),
+) -> list[np.ndarray]:
+    """Bases [3] facing `point` from `bearings_deg` either side of straight out from the part's centre,
+    at `scales` times the stand-off (by default 15: up to 60 degrees, 0.8 to 1.2 times)."""
     u = np.asarray(point[:2]) - scene_center
     angle = np.arctan2(u[1], u[0])
     out = []
-    for turn in np.radians([0.0, 30.0, -30.0, 60.0, -60.0]):
-        for scale in (1.0, 0.8, 1.2):
+    for turn in np.radians(bearings_deg):
+        for scale in scales:
             a = angle + turn
             xy = np.asarray(point[:2]) + scale * config.stand_off * np.array([np.cos(a), np.sin(a)])
             out.append(np.array([xy[0], xy[1], a + np.pi]))
@@ -423,8 +430,8 @@ class BasePlacer:
         if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):
             return None
         # The candidates that lay the most, moved away from and towards the first waypoint they fail (the arm
-        # at its stretch or fold there, as `_shifted` below), in one call; then the first candidates with the
-        # roller also pressed near either bound.
+        # at its stretch or fold there, as `_shifted` below), in one call; then the ring farther out; then the
+        # first candidates with the roller also pressed near either bound.
         leaders = np.argsort(-got.lead, kind="stable")[:2]
         shifted = []
         for i in leaders:
@@ -432,7 +439,8 @@ class BasePlacer:
             away = b[:2] - wp[min(int(got.lead[i]), len(wp) - 1), :2]
             away = away / max(float(np.linalg.norm(away)), 1e-9)
             shifted += [np.array([*(b[:2] + f * away), b[2]]) for f in self.config.shifts]
-        for more, compactions in ((np.array(shifted), 1), (bases, 3)):
+        far = ring_guesses(self.center, point, self.config, self.config.far_scales, self.config.far_bearings_deg)
+        for more, compactions in ((np.array(shifted), 1), (np.array(far), 1), (bases, 3)):
             near = check(more, compactions=compactions)
             tried += len(more)
             i = _least_motion(near, base_prev)

@@ -29,6 +29,8 @@ class PlacementConfig:
     local_turn: float = 0.3  # rad: `local_bases` also turns the base this much towards the tool-path
     shorter: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 0.9)  # fractions of the chosen move tried first
     shifts: tuple[float, ...] = (0.1, -0.1, 0.2, -0.2)  # m: a base moved away from (+) the waypoint it fails
+    far_scales: tuple[float, ...] = (1.3, 1.5)  # the ring again farther out (times the stand-off), when the
+    far_bearings_deg: tuple[float, ...] = (0.0, 30.0, -30.0)  # nearer candidates lay no tool-path: 6 bases
     check_population: int = 64  # the CMA-ES over the base pose scored by the batched check
     check_generations: int = 6
     check_std: float = 0.15  # of the workspace's extent

@@ -31,6 +31,7 @@ def recompute(instance, airs, sequences, fixed):
     return reference_objectives(instance, airs, [[instance.index[p] for p in seq] for seq in sequences], fixed)
 
 
+@pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
 @pytest.mark.parametrize("n_airs", [2, 6])
 def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
     airs = tuple(AIRSpec(f"a{i}", speed=0.1 + 0.01 * i, transition_time=10.0 + i) for i in range(n_airs))
@@ -83,6 +84,7 @@ def test_reach_constraint_is_honoured_by_every_solution(panel):
     assert any(not reachable[i, panel.index[p]] for s in free.solutions for i, q in enumerate(s.sequences) for p in q)
 
 
+@pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
 def test_same_seed_same_file_and_no_recompilation(panel):
     airs = identical_airs(2, transition_time=10.0)
     first = dumps(allocation_to_json(allocate(panel, airs, SMALL), "panel"))
@@ -96,6 +98,7 @@ def test_same_seed_same_file_and_no_recompilation(panel):
     assert dumps(allocation_to_json(other_seed, "panel")) != first
 
 
+@pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
 def test_recorded_fronts(panel):
     # SMALL's shapes (recording and the budget are not compiled in): no compilation of its own. 30
     # generations: two chunks' records (25 and 5) joined. A front larger than the capacity keeps its
@@ -109,6 +112,7 @@ def test_recorded_fronts(panel):
     assert result.history[-1][result.history_mask[-1]][:, 0].min() == pytest.approx(best, rel=1e-5)
 
 
+@pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
 def test_allocate_command_writes_the_file_and_table(tmp_path, capsys, panel):
     part = tmp_path / "panel.json"
     save_instance(panel, part)

@@ -5,13 +5,14 @@ tool-path in batched calls (planning/candidates.py), first success wins:
 a. the previous base pose alone (no base motion), finely sampled and at three compactions;
 b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path, in
    one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
-   joint change along it; then the bases between that one and the previous one (`PlacementConfig.shorter`), in one call.
+   joint change along it; then the bases between that one and the previous one (`shorter`), in one call.
    When none lays it: the two that lay the most, moved `shifts` away from and towards the first waypoint
    they fail; then the ring farther out (`far_scales`, `far_bearings_deg`); then the candidates of b at
    three compactions;
 c. (mobile) evosax's CMA-ES over the base pose, each generation's population scored by that batched check
    (fitness: the base motion plus `lead_penalty` times the share of the waypoints not laid), from the
    candidate of b that lays the most.
+(The names in backquotes are `PlacementConfig`'s settings, planning/config.py.)
 Every candidate is kept inside the workspace, as the solver's box keeps a base.
 The tool-path's plan is then the checked chain of exact poses. When none of these plans the whole
 tool-path (or the arm has no closed form), the serial search below runs. Its order of candidates, first
@@ -463,8 +464,8 @@ class BasePlacer:
 
     def _shifted(self, base_z, q_prev, others, wp, nm, dr, frames):
         """The base of the plan that lays the most waypoints, moved towards and away from the first waypoint
-        it fails (`PlacementConfig.shifts`, in x y; yaw kept): a tool-path whose every candidate stops at one waypoint
-        usually has the arm at its folded or stretched limit there (measured: the curved panel's L2-P07,
+        it fails (`PlacementConfig.shifts`, in x y; yaw kept): a tool-path whose every candidate stops at one
+        waypoint usually has the arm at its folded or stretched limit there (measured: the curved panel's L2-P07,
         every one of 144 candidates stopped at waypoint 7 with the elbow at its limit)."""
         x = np.asarray(self._partial.x[0])
         base, target = x[:N_BASE], wp[self._partial_lead]

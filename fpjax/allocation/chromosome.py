@@ -138,10 +138,13 @@ def _reach_owner(chrom: Chromosome, layer_sizes: tuple[int, ...], reachable: jax
     return orders[jnp.argmax(jnp.sum(per_strip[jnp.arange(n), orders], axis=1))]
 
 
-def _tcx_layer(key, genes1, counts1, genes2, offset):
-    """TCX on one layer: child of parent 1 (genes1, counts1) with parent 2's order (genes2)."""
+def _tcx_layer(key, genes1, counts1, genes2, offset, size):
+    """TCX on one layer: child of parent 1 (genes1, counts1 [n]) with parent 2's order (genes2). The
+    layer's `size` genes come first in genes1 and genes2 [S], padded to the largest layer's S with the
+    values offset + r (r >= size), so that every layer runs the same program (`tcx` vmaps it over the
+    layers). Returns the child's genes [S] (the first `size` meaningful) and counts [n]."""
     k_u, k_v, k_split = jax.random.split(key, 3)
-    size = genes1.shape[0]
+    S = genes1.shape[0]
     n = counts1.shape[0]
     ends1 = jnp.cumsum(counts1)
     starts1 = ends1 - counts1
@@ -150,12 +153,14 @@ def _tcx_layer(key, genes1, counts1, genes2, offset):
     v = jax.random.randint(k_v, (n,), 0, counts1 + 1)
     seg_start = starts1 + jnp.minimum(u, v)
     seg_len = jnp.abs(u - v)
-    rank = jnp.arange(size)
+    rank = jnp.arange(S)
+    real = rank < size
     air1 = jnp.sum(rank[:, None] >= ends1[None, :], axis=1)
-    kept = (rank >= seg_start[air1]) & (rank < seg_start[air1] + seg_len[air1])
-    # The other genes, in the order they have in parent 2 (kept genes sort after them).
-    position2 = jnp.zeros(size, jnp.int32).at[genes2 - offset].set(jnp.arange(size, dtype=jnp.int32))
-    rest = genes1[jnp.argsort(jnp.where(kept, size + rank, position2[genes1 - offset]))]
+    kept = real & (rank >= seg_start[air1]) & (rank < seg_start[air1] + seg_len[air1])
+    # The other genes, in the order they have in parent 2 (kept genes sort after them, padding last).
+    position2 = jnp.zeros(S, jnp.int32).at[genes2 - offset].set(jnp.arange(S, dtype=jnp.int32))
+    order = jnp.where(kept, size + rank, position2[genes1 - offset])
+    rest = genes1[jnp.argsort(jnp.where(real, order, 2 * S + rank))]
     n_rest = size - jnp.sum(seg_len)
     block_len = _random_composition(k_split, n_rest, n)
     block_start = jnp.cumsum(block_len) - block_len
@@ -179,21 +184,32 @@ def tcx(key: jax.Array, p1: Chromosome, p2: Chromosome, layer_sizes: tuple[int, 
     applied layer by layer as the paper does. For each AIR a random contiguous segment of its chunk in
     parent 1 is kept; parent 1's other genes of that layer are taken in parent 2's order and split at
     random into n consecutive blocks (zeros allowed); the child's chunk of AIR k is its segment then its
-    block, and its count their summed length. The second child swaps the parents' roles.
+    block, and its count their summed length. The second child swaps the parents' roles. The layers are
+    padded to the largest and vmapped: one program for all of them (unrolled, the crossover was a third
+    of a generation's compiling on the dome's three layers).
 
     Deviation from Yuan et al.: the split into blocks draws n - 1 uniform cut points (sorted) rather than
     a count per salesman; both give every composition, with slightly different weights."""
+    offsets = np.array(_offsets(layer_sizes))
+    sizes = np.array(layer_sizes)
+    S = int(sizes.max())
+    r = np.arange(S)
+    real = r[None, :] < sizes[:, None]  # [Z, S]
+    gather = offsets[:, None] + np.minimum(r[None, :], sizes[:, None] - 1)
+    padding = jnp.asarray(offsets[:, None] + r[None, :], jnp.int32)
+
+    def padded(perm):  # [N] -> [Z, S]: each layer's genes, then offset + r
+        return jnp.where(real, perm[gather], padding)
+
+    layer = jax.vmap(_tcx_layer, in_axes=(0, 0, 1, 0, 0, 0))
     children = []
     for first, second, key_c in ((p1, p2, jax.random.fold_in(key, 0)), (p2, p1, jax.random.fold_in(key, 1))):
-        perms, columns = [], []
-        for z, (offset, size) in enumerate(zip(_offsets(layer_sizes), layer_sizes)):
-            sl = slice(offset, offset + size)
-            genes, counts = _tcx_layer(
-                jax.random.fold_in(key_c, z), first.perm[sl], first.counts[:, z], second.perm[sl], offset
-            )
-            perms.append(genes)
-            columns.append(counts)
-        children.append(Chromosome(jnp.concatenate(perms).astype(jnp.int32), jnp.stack(columns, axis=1)))
+        keys = jax.vmap(lambda z, k=key_c: jax.random.fold_in(k, z))(jnp.arange(len(layer_sizes)))
+        genes, counts = layer(
+            keys, padded(first.perm), first.counts, padded(second.perm), jnp.asarray(offsets), jnp.asarray(sizes)
+        )
+        perm = jnp.concatenate([genes[z, :size] for z, size in enumerate(layer_sizes)])
+        children.append(Chromosome(perm.astype(jnp.int32), counts.T))
     return children[0], children[1]
 
 

@@ -178,6 +178,10 @@ def _tcx_layer(key, genes1, counts1, genes2, offset, size):
     return genes, child_counts
 
 
+# Every layer at once; jitted, so that a call outside a jitted search compiles one program, not each operation.
+_tcx_layers = jax.jit(jax.vmap(_tcx_layer, in_axes=(0, 0, 1, 0, 0, 0)))
+
+
 def tcx(key: jax.Array, p1: Chromosome, p2: Chromosome, layer_sizes: tuple[int, ...]) -> tuple[Chromosome, Chromosome]:
     """Two-part chromosome crossover (TCX, Yuan, Ng, Wang, Liu, Hu: "A new crossover approach for
     solving the multiple travelling salesmen problem using genetic algorithms", EJOR 228, 2013),
@@ -201,11 +205,10 @@ def tcx(key: jax.Array, p1: Chromosome, p2: Chromosome, layer_sizes: tuple[int, 
     def padded(perm):  # [N] -> [Z, S]: each layer's genes, then offset + r
         return jnp.where(real, perm[gather], padding)
 
-    layer = jax.vmap(_tcx_layer, in_axes=(0, 0, 1, 0, 0, 0))
     children = []
     for first, second, key_c in ((p1, p2, jax.random.fold_in(key, 0)), (p2, p1, jax.random.fold_in(key, 1))):
         keys = jax.vmap(lambda z, k=key_c: jax.random.fold_in(k, z))(jnp.arange(len(layer_sizes)))
-        genes, counts = layer(
+        genes, counts = _tcx_layers(
             keys, padded(first.perm), first.counts, padded(second.perm), jnp.asarray(offsets), jnp.asarray(sizes)
         )
         perm = jnp.concatenate([genes[z, :size] for z, size in enumerate(layer_sizes)])

@@ -189,8 +189,8 @@ def tcx(key: jax.Array, p1: Chromosome, p2: Chromosome, layer_sizes: tuple[int, 
     parent 1 is kept; parent 1's other genes of that layer are taken in parent 2's order and split at
     random into n consecutive blocks (zeros allowed); the child's chunk of AIR k is its segment then its
     block, and its count their summed length. The second child swaps the parents' roles. The layers are
-    padded to the largest and vmapped: one program for all of them (unrolled, the crossover was a third
-    of a generation's compiling on the dome's three layers).
+    padded to the largest and vmapped: one program for all of them, whose size does not grow with the
+    number of layers. p1, p2: Chromosome (perm [N], counts [n, Z]); returns two of them.
 
     Deviation from Yuan et al.: the split into blocks draws n - 1 uniform cut points (sorted) rather than
     a count per salesman; both give every composition, with slightly different weights."""

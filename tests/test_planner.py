@@ -108,7 +108,7 @@ def test_a_second_planner_of_the_same_robot_traces_no_kernel_and_plans_the_same(
     # Nor is the distance field built again (the same points and settings: the same field).
     assert Planner(part.instance, part.mesh, load_robot()).scene.part_field is second.scene.part_field
     kernels = {"_solve_waypoints", "check_paths", "_check_search", "_search", "_violation"}
-    assert kernels & set(problem_module._kernel_names()) == kernels  # they are the shared ones
+    assert kernels <= {k.__name__ for k in problem_module._kernels.values()}  # they are the shared ones
     assert not kernels & set(traced), sorted(set(traced) & kernels)
     np.testing.assert_array_equal(again.joints, result.joints[:8])
     np.testing.assert_array_equal(again.bases, result.bases[:8])

@@ -107,11 +107,11 @@ class Planner:
         self.instance, self.robot, self.config = instance, robot, config
         self.scene = scene or build_scene(instance, mesh, _reach(robot), float(np.max(robot.spheres.radii)))
         self.problem = StepProblem(robot, self.scene, config.limits)
-        self.solver = StepSolver(self.problem, reach_count=instance.waypoints.shape[1], config=config.solver)
+        reach_count = instance.waypoints.shape[1]  # the instance's most waypoints: tool-paths are padded to it
+        self.solver = StepSolver(self.problem, reach_count=reach_count, config=config.solver)
         p = self.problem
         # The batched whole-tool-path check needs the closed-form inverse kinematics; other arms are placed
         # by the serial search alone.
-        reach_count = instance.waypoints.shape[1]
         self.checker = PathChecker(p, reach_count, config.check) if p.arm.closed_form else None
         self._violation = jit_with_fields(p, _violation)
         self._directions = {}

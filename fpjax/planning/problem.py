@@ -290,11 +290,6 @@ def problem_key(problem: StepProblem) -> tuple:
     return digest.hexdigest(), problem.limits, float(problem.scene.floor_z), problem.scene.obstacle_field is None
 
 
-def _kernel_names() -> list[str]:
-    """The names of the kernels this process keeps (for tests)."""
-    return [k.__name__ for k in _kernels.values()]
-
-
 def _function_key(fn):
     if isinstance(fn, partial):
         return fn.func, fn.args, tuple(sorted(fn.keywords.items()))

@@ -1,7 +1,8 @@
 """Seconds JAX spends tracing and compiling, from its own monitoring events (so cached calls count 0),
 per thread: what another thread compiles meanwhile (experiments warm Stage 2 up while Stage 1 runs) is
 not counted. A program read from the persistent compilation cache counts as a compile (it was not reused
-in memory), its reading time as its seconds."""
+in memory), its reading time as its seconds: JAX's backend-compile event covers the read (the cache's own
+retrieval event times a part of the same interval, so it is not added again)."""
 
 from __future__ import annotations
 
@@ -10,16 +11,15 @@ from collections import defaultdict
 
 import jax
 
-_BACKEND = "/jax/core/compile/backend_compile_duration"
-_RETRIEVAL = "/jax/compilation_cache/cache_retrieval_time_sec"  # a persistent-cache hit
+_BACKEND = "/jax/core/compile/backend_compile_duration"  # an XLA compile or a persistent-cache read
 _totals = defaultdict(lambda: {"seconds": 0.0, "compiles": 0})  # thread id -> totals
 
 
 def _listener(event: str, duration: float, **_) -> None:
-    if event.startswith("/jax/core/compile/") or event == _RETRIEVAL:
+    if event.startswith("/jax/core/compile/"):
         totals = _totals[threading.get_ident()]
         totals["seconds"] += duration
-        totals["compiles"] += event in (_BACKEND, _RETRIEVAL)
+        totals["compiles"] += event == _BACKEND
 
 
 jax.monitoring.register_event_duration_secs_listener(_listener)

@@ -51,15 +51,22 @@ def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
     assert min(s.objectives["makespan"] for s in result.solutions) >= result.lower_bound["makespan"] - 1e-9
 
 
+# Two fixed bases beside the panel and a search of the four objectives: test_reach_constraint_...'s setting.
+FIXED_AIRS = identical_airs(2, transition_time=19.72, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+FIXED_CONFIG = Stage1Config(
+    objectives=("makespan", "min_distance", "consecutive_distance", "reachability"), population=32, generations=30
+)
+
+
+@pytest.mark.xdist_group("panel_fixed_bases")  # the search of test_reach_constraint_..., compiled once
 def test_fixed_bases_and_reachability(panel):
-    airs = identical_airs(2, transition_time=7.0, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
-    config = Stage1Config(objectives=("makespan", "min_distance", "reachability"), population=16, generations=6)
-    result = allocate(panel, airs, config)
-    sol = result.solutions[result.chosen]
-    want = recompute(panel, airs, sol.sequences, fixed=True)
-    assert sol.objectives["reachability"] == pytest.approx(want["reachability"], rel=1e-9)
+    result = allocate(panel, FIXED_AIRS, FIXED_CONFIG)
+    for sol in result.solutions[:3]:  # every objective, reachability too, from the sequences alone
+        want = recompute(panel, FIXED_AIRS, sol.sequences, fixed=True)
+        for name in FIXED_CONFIG.objectives:
+            assert sol.objectives[name] == pytest.approx(want[name], rel=1e-9, abs=1e-9), name
     with pytest.raises(ValueError, match="fixed bases"):
-        allocate(panel, identical_airs(2), config)
+        allocate(panel, identical_airs(2), FIXED_CONFIG)
 
 
 @pytest.mark.xdist_group("panel_fixed_bases")  # compiles the search test_allocate_with_fixed_bases_... reuses
@@ -67,12 +74,10 @@ def test_reach_constraint_is_honoured_by_every_solution(panel):
     # AIR 0 may lay only the tool-paths left of x = 0.1, AIR 1 only those right of -0.1 (a band both may).
     # The shapes of test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach's command (a file's
     # transition time, the objectives for fixed bases, population 32): one compilation serves both.
-    airs = identical_airs(2, transition_time=19.72, positions=[(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+    airs, config = FIXED_AIRS, FIXED_CONFIG
     x = np.array([panel.toolpath(k).waypoints[:, 0].mean() for k in range(panel.n_paths)])
     reachable = np.stack([x < 0.1, x > -0.1])
     assert reachable.all(axis=0).any() and not reachable.all()
-    objectives = ("makespan", "min_distance", "consecutive_distance", "reachability")
-    config = Stage1Config(objectives=objectives, population=32, generations=30)
     result = allocate(panel, airs, config, reachable=reachable)
     assert result.solutions
     for sol in result.solutions:
@@ -168,15 +173,17 @@ def test_allocate_with_fixed_bases_holds_tool_paths_out_of_reach(tmp_path, capsy
             assert not set(seq) & set(held[f"air{i + 1}"])
 
 
+@pytest.mark.xdist_group("panel_fixed_bases")  # the bases and population of the command above: its compiled _init
 def test_allocate_warns_when_no_solution_keeps_every_tool_path_in_reach(tmp_path, capsys, panel, monkeypatch):
     import fpjax.kinematics.reach as reach
 
-    # An interleaved mask (each AIR may lay every other tool-path): no initial allocation honours it.
+    # An interleaved mask (each AIR may lay every other tool-path): none of the 32 initial allocations
+    # honours it (the seeds give each AIR whole strips of neighbours).
     interleaved = np.stack([np.arange(panel.n_paths) % 2 == 0, np.arange(panel.n_paths) % 2 == 1])
     monkeypatch.setattr(reach, "fixed_base_reach", lambda instance, robot, bases: (interleaved.copy(), []))
     part = tmp_path / "panel.json"
     save_instance(panel, part)
-    args = ["allocate", str(part), "--fixed-bases", "0,-1.1,0.3;0,1.1,0.3", "--population", "4"]
+    args = ["allocate", str(part), "--fixed-bases", "0,-1.1,0.3;0,1.1,0.3", "--population", "32"]
     assert main(args + ["--generations", "0", "--quiet", "-o", str(tmp_path / "a.json")]) == 0
     text = capsys.readouterr().out
     assert "warning: no allocation found keeps every tool-path in reach: the front's solutions each give " in text

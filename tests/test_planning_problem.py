@@ -1,6 +1,7 @@
 """The per-step problem (problem.py) against independent references: the validator's numpy roller
 geometry, a hand-worked roller pose, numpy sphere distances, and the timeline's arithmetic."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -50,23 +51,30 @@ def _params(problem, o, n, d, q_prev, base_prev, others=None):
     )
 
 
-def test_equality_rows_match_the_validators_numpy_roller_geometry(problem):
+@pytest.fixture(scope="module")
+def rows(problem):
+    """The problem's (equality, inequality) rows of x [10] at StepParams, jitted: one program for every
+    pose of the tests below, instead of each operation dispatched on its own."""
+    return jax.jit(lambda x, p: (problem.equality(x, p), problem.inequality(x, p)))
+
+
+def test_equality_rows_match_the_validators_numpy_roller_geometry(problem, rows):
     rng = np.random.default_rng(0)
     robot = problem.robot
+    roller = jax.jit(lambda x: problem.transforms(x, 0.3)[-1])
     for _ in range(20):
         x = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-3, 3, 1), rng.uniform(robot.lower, robot.upper), [0.1]])
-        T = np.asarray(problem.transforms(x, 0.3))[-1]
+        T = np.asarray(roller(x))
         n = rng.normal(size=3)
         n /= np.linalg.norm(n)
         d = np.cross(n, rng.normal(size=3))
         d /= np.linalg.norm(d)
         o = T[:3, 3] + rng.normal(scale=0.05, size=3)
-        h = np.asarray(problem.equality(x, _params(problem, o, n, d, x[3:9], x[:3])))
+        h, g = (np.asarray(a) for a in rows(x, _params(problem, o, n, d, x[3:9], x[:3])))
         ref = roller_values(T, o, n, d, robot.roller_radius)
         assert np.linalg.norm(h[:3]) == pytest.approx(ref["position_error"], abs=1e-12)
         assert np.arcsin(h[3]) == pytest.approx(ref["yaw_error"], abs=1e-12)
         assert np.arcsin(h[4]) == pytest.approx(ref["roll_error"], abs=1e-12)
-        g = np.asarray(problem.inequality(x, _params(problem, o, n, d, x[3:9], x[:3])))
         assert -g[14] == pytest.approx(ref["deformation"] - 1e-5, abs=1e-12)  # D_min + margin - D
         cos_bound = np.cos(np.radians(45) - ANGLE_MARGIN)
         assert g[16] == pytest.approx(cos_bound - np.cos(np.radians(ref["approach_deg"])), abs=1e-9)
@@ -92,26 +100,26 @@ def test_hand_worked_roller_pose_pitched_30_degrees():
     assert v["position_error"] == pytest.approx(0.0, abs=1e-15)
 
 
-def test_epigraph_rows_are_the_normalised_joint_changes(problem):
+def test_epigraph_rows_are_the_normalised_joint_changes(problem, rows):
     robot = problem.robot
     q_prev = np.zeros(6)
     q = np.array([0.1, -0.3, 0.2, 0.0, 0.05, -0.01])
     t = 0.25
     x = np.concatenate([[0.0, 0.0, 0.0], q, [t]])
-    g = np.asarray(problem.inequality(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], q_prev, [0, 0, 0])))
+    g = np.asarray(rows(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], q_prev, [0, 0, 0]))[1])
     np.testing.assert_allclose(g[:6], q - t, atol=1e-15)  # theta_cap = 1
     np.testing.assert_allclose(g[6:12], -q - t, atol=1e-15)
     assert max(g[:12]) == pytest.approx(0.3 - t)  # Eq. 13: the largest change, 0.3 rad
     assert robot.chain.dof == 6
 
 
-def test_clearance_rows_against_another_air_match_numpy(problem):
+def test_clearance_rows_against_another_air_match_numpy(problem, rows):
     robot = problem.robot
     rng = np.random.default_rng(1)
     x = np.concatenate([[0.0, 0.0, 0.0], rng.uniform(robot.lower, robot.upper) * 0.5, [0.0]])
     other = np.concatenate([[0.45, 0.1, 2.0], rng.uniform(robot.lower, robot.upper) * 0.5, [0.0]])
     c_self, c_other = np.asarray(problem.centers(x, 0.3)), np.asarray(problem.centers(other, 0.3))
-    g = np.asarray(problem.inequality(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], x[3:9], x[:3], c_other)))
+    g = np.asarray(rows(x, _params(problem, [0, 0, 1], [0, 0, 1], [1, 0, 0], x[3:9], x[:3], c_other))[1])
     names = problem.inequality_names(len(c_other), 4)
     rows = g[[i for i, nm in enumerate(names) if nm == "air_clearance"]]
     r = robot.spheres.radii

@@ -3,6 +3,7 @@ Stage 1's fixed-base constraint built from it."""
 
 import dataclasses
 
+import jax
 import numpy as np
 import pytest
 
@@ -21,6 +22,15 @@ from fpjax.kinematics.reach import (
     wrist_range,
 )
 from fpjax.kinematics.robots import load_robot
+
+
+def roller_frames(chain, q):
+    """[..., 4, 4] the roller's frame for joints q [..., 6]: the package's forward kinematics, jitted (one
+    program for all, instead of dispatching every operation of every pose)."""
+    return np.asarray(_fk(chain, np.asarray(q, np.float64)))[..., -1, :, :]
+
+
+_fk = jax.jit(link_transforms)
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +108,7 @@ def test_joint_reach_accepts_every_pose_forward_kinematics_reaches(robot):
     chain, arm = robot.chain, ArmReach.of(robot)
     rng = np.random.default_rng(1)
     q = rng.uniform(np.array(chain.dof_lower), np.array(chain.dof_upper), size=(200, chain.dof))
-    roller = np.stack([np.asarray(link_transforms(chain, qq))[-1] for qq in q])
+    roller = roller_frames(chain, q)
     pitches = np.linspace(-np.radians(45), np.radians(45), 91)
     phi = pitches[rng.integers(0, len(pitches), len(q))][:, None]
     y, minus_z, centre = roller[:, :3, 1], -roller[:, :3, 2], roller[:, :3, 3]
@@ -129,7 +139,7 @@ def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(rob
     chain, arm = robot.chain, ArmReach.of(robot)
     rng = np.random.default_rng(2)
     q = rng.uniform(np.array(chain.dof_lower), np.array(chain.dof_upper), size=(40, chain.dof))
-    roller = np.stack([np.asarray(link_transforms(chain, qq))[-1] for qq in q])
+    roller = roller_frames(chain, q)
     phi = rng.uniform(-np.radians(45), np.radians(45), size=(len(q), 1))
     y, minus_z, centre = roller[:, :3, 1], -roller[:, :3, 2], roller[:, :3, 3]
     n = np.cos(phi) * minus_z - np.sin(phi) * np.cross(y, minus_z)
@@ -139,8 +149,7 @@ def test_closed_form_ik_recovers_the_joints_and_its_solutions_lay_the_roller(rob
         sols = sols.reshape(-1, chain.dof)
         gap = np.abs(np.angle(np.exp(1j * (sols - q[i])))).max(axis=1)
         assert gap.min() < 1e-6
-        for s in sols:
-            t = np.asarray(link_transforms(chain, s))[-1]
+        for t in roller_frames(chain, sols):
             np.testing.assert_allclose(t[:3, 3], centre[i], atol=1e-9)
             np.testing.assert_allclose(t[:3, 2], -minus_z[i], atol=1e-9)
             assert abs(t[:3, 1] @ y[i]) == pytest.approx(1.0, abs=1e-9)

@@ -16,10 +16,10 @@ from fpjax.allocation.chromosome import Chromosome, mutate, random_chromosome, s
 from fpjax.allocation.indicators import nondominated
 from fpjax.allocation.objectives import SIGN, evaluate, objective_values, reach_violation
 from fpjax.allocation.problem import AllocationProblem, build_problem
-from fpjax.allocation.schedule import schedule
+from fpjax.allocation.schedule import Schedule, schedule
 from fpjax.allocation.select import choose
 from fpjax.compile_timer import CompileTimer
-from fpjax.config import AIRSpec, Stage1Config
+from fpjax.config import OBJECTIVES, AIRSpec, Stage1Config
 from fpjax.instance import Instance
 from fpjax.progress import Progress
 
@@ -55,8 +55,13 @@ def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array
     return jax.vmap(run)(state)
 
 
-@partial(jax.jit, static_argnames=("names",))
-def _exact(problem: AllocationProblem, chrom: Chromosome, names: tuple[str, ...]):
+@jax.jit
+def _exact(problem: AllocationProblem, chrom: Chromosome) -> tuple[dict[str, jax.Array], Schedule, jax.Array]:
+    """A population (chrom: leading axis [P]) in the problem's dtype: every objective the problem has
+    ({name: [P]} in its own sense, `OBJECTIVES`, reachability with fixed bases only), the Schedule ([P, N]
+    fields) and the reach violation [P] int32. One compiled program per problem shape, whichever
+    objectives the search used (the ablations search one problem for several sets)."""
+    names = OBJECTIVES if problem.fixed_bases else OBJECTIVES[:3]
     return jax.vmap(lambda c: (objective_values(problem, c, names), schedule(problem, c), reach_violation(problem, c)))(
         chrom
     )
@@ -170,7 +175,7 @@ def final_front(
     `reachable`, only those that violate it least (none, once the search found a feasible one)."""
     problem64 = build_problem(instance, airs, dtype=jnp.float64, reachable=reachable)
     # The whole population (a fixed shape: compiled once), then its distinct chromosomes.
-    values, sched, violation = jax.device_get(_exact(problem64, population, config.objectives))
+    values, sched, violation = jax.device_get(_exact(problem64, population))
     perm, counts = np.asarray(population.perm), np.asarray(population.counts)
     keep = _unique_rows(perm, counts)
     violation = np.asarray(violation)

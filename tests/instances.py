@@ -84,3 +84,24 @@ def patch_instance(dome_part, lift=None):
             w[:, 2] += lift[1]
         layers[int(pid[1]) - 1].append(ToolPath(pid, w, inst.normals[k, :m].copy()))
     return build_instance("dome-patch", layers)
+
+
+def validate_chain(part, planner, base, joints, k):
+    """The validator's report of one AIR laying tool-path k from `base` with joints [M, 6]."""
+    from fpjax.planning.validate import PartModel, validate
+
+    inst = part.instance
+    m = len(joints)
+    waypoints = [inst.waypoints[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
+    normals = [inst.normals[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
+    return validate(
+        planner.robot,
+        np.array([planner.robot.base_size[2]]),
+        np.broadcast_to(base, (m, 1, 3)).copy(),
+        np.asarray(joints)[:, None, :],
+        [[(k, j)] for j in range(m)],
+        waypoints,
+        normals,
+        [None],
+        PartModel.of(part),
+    )

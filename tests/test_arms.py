@@ -154,6 +154,31 @@ def test_an_arm_not_of_six_revolute_joints_is_refused_in_one_line(tmp_path, caps
     assert capsys.readouterr().err == f"fpjax: {err.value}\n"
 
 
+def test_pruned_branches_lay_the_roller_and_are_distinct(arm):
+    # What the batched path check solves for an arm without the closed form: frames of a smooth joint path
+    # (the lane test's) at three pitches, the multi-start pruned to 8 branches. Every converged lane lays
+    # the roller on its frame, every waypoint has one, and no two branches are the same solution.
+    import jax
+
+    from fpjax.kinematics.ik import numerical_branches
+
+    name, robot, reach = arm
+    start = random_joints(robot.chain, 1, seed=4)[0] * 0.6
+    q = start + np.radians(1.0) * np.arange(6)[:, None] * np.array([1, -1, 1, 1, -1, 1])
+    roller, frames = fk_frames(robot.chain, q)
+    pitches = np.radians([-20.0, 0.0, 20.0])
+    sols = np.asarray(jax.jit(lambda f: numerical_branches(reach, f, pitches, 8))(frames[None]))[0]
+    assert sols.shape == (6, 3, 8, 6)
+    solved = ~np.isnan(sols[..., 0])  # [M, P, lanes]
+    assert solved[:, 1].any(axis=-1).all(), name  # pitch 0: the path's own poses exist at every waypoint
+    got = np.asarray(link_transforms(robot.chain, np.where(solved[..., None], sols, 0.0)))[..., -1, :, :]
+    centre = np.broadcast_to(roller[:, None, None, :3, 3], got.shape[:-2] + (3,))
+    assert np.abs(got[..., :3, 3] - centre)[solved].max() < 1e-6
+    first = sols[0, 1][solved[0, 1]]  # the branches at the first waypoint's middle pitch
+    gaps = np.abs(np.angle(np.exp(1j * (first[:, None] - first[None])))).max(axis=-1)
+    assert len(first) >= 2 and gaps[~np.eye(len(first), dtype=bool)].min() > 1e-4, name
+
+
 @pytest.mark.xdist_group("patch_plan")
 def test_the_patch_is_planned_completely_with_an_offset_wrist(dome_part):
     # The UR-like arm, every seed and reach test numerical: the whole patch, every constraint holding.
@@ -174,3 +199,35 @@ def test_the_patch_is_planned_completely_with_an_offset_wrist(dome_part):
     report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "ur.alloc.json#0"), part)
     assert report["feasible"], report["violations"][:5]
     assert report["worst"]["position_error"] <= 1e-4
+
+
+@pytest.mark.xdist_group("patch_plan")
+def test_the_batched_check_of_an_offset_wrist_calls_only_feasible_chains_complete(dome_part):
+    # PathCheckConfig.numerical: the UR-like arm's candidates checked in batch by its numerical branches.
+    # Every chain called complete from a ring of bases around a tool-path of the patch is feasible by the
+    # validator, and its cost is the chain's largest joint change.
+    from fpjax.parts import Part
+    from fpjax.planning.base import complete_chains, ring_guesses
+    from fpjax.planning.candidates import PathCheckConfig
+    from fpjax.planning.config import PlannerConfig
+    from fpjax.planning.planner import Planner
+    from tests.instances import patch_instance, validate_chain
+
+    inst = patch_instance(dome_part)
+    part = Part(inst, dome_part[1], None)
+    robot = load_robot(str(ROBOTS / "ur-like.urdf"))
+    config = PlannerConfig(check=PathCheckConfig(numerical=True))
+    planner = Planner(inst, part.mesh, robot, config)
+    assert Planner(inst, part.mesh, robot).checker is None  # by default, the serial search alone
+    w, nm, d = planner.path_arrays(2)
+    bases = np.array(ring_guesses(planner.problem.scene.part_points[:, :2].mean(axis=0), w.mean(axis=0))[:8])
+    params = planner.solver.params(w[0], nm[0], d[0], np.zeros(6), bases[0], float(robot.base_size[2]), None)
+    got = planner.checker(bases, np.zeros(6), w, nm, d, params)
+    done = complete_chains(got)
+    assert done.sum() >= 1
+    for i in np.flatnonzero(done):
+        joints = got.x[i, :, 3:9]
+        chain = validate_chain(part, planner, bases[i], joints, 2)
+        assert chain.feasible and chain.worst["position_error"] <= 1e-9, chain.violations[:3]
+        largest = np.max(np.abs(np.diff(joints, axis=0))) / planner.problem.limits.joint_cap
+        assert got.cost[i] == pytest.approx(largest, abs=1e-12)

@@ -12,7 +12,7 @@ import pytest
 import fpjax.kinematics  # noqa: F401  (float64)
 from fpjax.planning.base import base_guess, complete_chains, ring_guesses
 from fpjax.planning.candidates import best_chain
-from fpjax.planning.validate import PartModel, validate
+from tests.instances import validate_chain
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # the patch's planner is built on that worker
 
@@ -30,25 +30,6 @@ def ring(patch_plan):
     params = planner.solver.params(w[0], nm[0], d[0], np.zeros(6), bases[0], base_z, None)
     got = planner.checker(bases, np.zeros(6), w, nm, d, params)
     return part, planner, bases, params, got
-
-
-def validate_chain(part, planner, base, joints, k):
-    """The validator's report of one AIR laying tool-path k from `base` with joints [M, 6]."""
-    inst = part.instance
-    m = len(joints)
-    waypoints = [inst.waypoints[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
-    normals = [inst.normals[j, : int(inst.waypoint_mask[j].sum())] for j in range(inst.n_paths)]
-    return validate(
-        planner.robot,
-        np.array([planner.robot.base_size[2]]),
-        np.broadcast_to(base, (m, 1, 3)).copy(),
-        np.asarray(joints)[:, None, :],
-        [[(k, j)] for j in range(m)],
-        waypoints,
-        normals,
-        [None],
-        PartModel.of(part),
-    )
 
 
 def test_every_chain_called_complete_validates_and_costs_its_largest_step(ring):

@@ -83,10 +83,86 @@ def roller_solutions(arm, frames, pitches) -> tuple[np.ndarray, np.ndarray]:
     flat = frames.reshape((-1, m, 3, 3))
     rows = 1 << (m - 1).bit_length() if m < WAYPOINT_BUCKET else -(-m // WAYPOINT_BUCKET) * WAYPOINT_BUCKET
     padded = np.concatenate([flat, np.repeat(flat[:, -1:], rows - m, axis=1)], axis=1)  # repeats the last
-    links = jnp.asarray([arm.shoulder_link, arm.wrist_link], jnp.int32)
-    q, distance = _numerical(arm.chain, jnp.asarray(_starts(arm)), links, jnp.asarray(padded), jnp.asarray(pitches))
+    q, distance = numerical_lanes(arm, jnp.asarray(padded), jnp.asarray(pitches))
     q, distance = np.asarray(q)[:, :m], np.asarray(distance)[:, :m]
     return q.reshape(batch + q.shape[1:]), distance.reshape(batch + distance.shape[1:])
+
+
+def numerical_lanes(arm, frames: jax.Array, pitches) -> tuple[jax.Array, jax.Array]:
+    """The numerical multi-start on frames [B, M, 3, 3] (centre, n, e rows in the base_top frame, the
+    waypoints of one tool-path in order) at pitches [P], traceable inside a jitted caller (the batched
+    path check): ([B, M, P, STARTS, 6] rad, NaN where a lane did not converge; [B, M, P, STARTS] m the
+    wrist's distance from the shoulder)."""
+    links = jnp.asarray([arm.shoulder_link, arm.wrist_link], jnp.int32)
+    return _numerical(arm.chain, jnp.asarray(_starts(arm)), links, frames, jnp.asarray(pitches))
+
+
+def numerical_branches(arm, frames: jax.Array, pitches, lanes: int) -> jax.Array:
+    """The numerical multi-start pruned to `lanes` branches, traceable inside a jitted caller (the batched
+    path check, planning/candidates.py): frames [B, M, 3, 3] (centre, n, e rows in the base_top frame, the
+    waypoints of one tool-path in order), pitches [P] -> [B, M, P, lanes, 6] rad, NaN where a lane did not
+    converge. All `STARTS` lanes are solved at the first waypoint's middle pitch (FIRST_ITERATIONS); the
+    `lanes` distinct converged ones farthest inside the limits of joints 2, 3 and 5 (the closed form's
+    families are ranked so) are then followed across the pitches and along the waypoints, as
+    `numerical_lanes` follows all of them: the later waypoints, most of the work, for a few lanes only."""
+    chain = arm.chain
+    lower, upper = jnp.asarray(arm.joint_lower), jnp.asarray(arm.joint_upper)
+    pitches = jnp.asarray(pitches)
+    centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
+    phi = pitches[:, None]
+    z_target = -(jnp.cos(phi) * n[..., None, :] + jnp.sin(phi) * e[..., None, :])  # [B, M, P, 3]
+    x_target = jnp.cross(jnp.cross(n, e)[..., None, :], z_target)
+    centre = jnp.broadcast_to(centre[..., None, :], z_target.shape)
+    targets = (centre, z_target, x_target)
+    wrap = lambda q: jnp.arctan2(jnp.sin(q), jnp.cos(q))  # noqa: E731
+
+    def solve(q, target, iterations):  # q [..., 6] lanes, target: 3 x [..., 3] (broadcast to the lanes)
+        flat = [jnp.broadcast_to(t, q.shape[:-1] + (3,)).reshape(-1, 3) for t in target]
+        solved, err = jax.vmap(partial(_lm, chain, iterations=iterations))(q.reshape(-1, 6), tuple(flat))
+        return solved.reshape(q.shape), err.reshape(q.shape[:-1])
+
+    # Every start at the first waypoint's middle pitch, facing it.
+    mid = pitches.shape[0] // 2
+    bearing = jnp.arctan2(centre[:, 0, 0, 1], centre[:, 0, 0, 0])  # [B]
+    q0 = jnp.broadcast_to(jnp.asarray(_starts(arm)), (frames.shape[0], STARTS, 6)).at[..., 0].add(bearing[:, None])
+    first = tuple(t[:, 0, mid][:, None] for t in targets)  # [B, 1, 3]
+    q0, err = solve(q0, first, FIRST_ITERATIONS)  # [B, S, 6], [B, S]
+    q_wrapped = wrap(q0)
+    inside = jnp.all((q_wrapped >= lower) & (q_wrapped <= upper), axis=-1)
+    bends = jnp.minimum(q_wrapped - lower, upper - q_wrapped)[..., jnp.array([1, 2, 4])]
+    slack = jnp.where(inside & (err < TOLERANCE), jnp.min(bends, axis=-1), -jnp.inf)  # [B, S]
+    # A lane that found what a better (or as good and earlier) lane found adds no branch.
+    same = jnp.max(jnp.abs(wrap(q_wrapped[:, :, None] - q_wrapped[:, None, :])), axis=-1) < 1e-4  # [B, S, S]
+    index = jnp.arange(STARTS)
+    ahead = (slack[:, :, None] > slack[:, None, :]) | (
+        (slack[:, :, None] == slack[:, None, :]) & (index[:, None] < index[None, :])
+    )
+    repeated = jnp.any(same & ahead & jnp.isfinite(slack)[:, :, None], axis=1)
+    _, kept = jax.lax.top_k(jnp.where(repeated, -jnp.inf, slack), lanes)  # [B, lanes]
+    start = jnp.take_along_axis(q0, kept[..., None], axis=1)  # [B, lanes, 6]
+
+    # Across the first waypoint's pitches, from the middle one out, each lane from its neighbour's solution.
+    by_pitch = tuple(t[:, 0].swapaxes(0, 1)[:, :, None] for t in targets)  # [P, B, 1, 3]
+
+    def pitch(q, target):
+        solved, err = solve(q, target, NEXT_ITERATIONS)
+        return solved, (solved, err)
+
+    _, (q_up, err_up) = jax.lax.scan(pitch, start, tuple(t[mid:] for t in by_pitch))
+    _, (q_down, err_down) = jax.lax.scan(pitch, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
+    q_first = jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1)  # [B, P, lanes, 6]
+    err_first = jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1)  # [B, P, lanes]
+
+    # Along the waypoints, every pitch of a lane from its solution at the previous waypoint.
+    def later(q, target):
+        solved, err = solve(q, target, NEXT_ITERATIONS)
+        return solved, (solved, err)
+
+    along = tuple(t[:, 1:, :, None].swapaxes(0, 1) for t in targets)  # [M - 1, B, P, 1, 3]
+    _, (rest, rest_err) = jax.lax.scan(later, q_first, along)
+    q = jnp.concatenate([q_first[None], rest]).swapaxes(0, 1)  # [B, M, P, lanes, 6]
+    err = jnp.concatenate([err_first[None], rest_err]).swapaxes(0, 1)
+    return jnp.where((err < TOLERANCE)[..., None], wrap(q), jnp.nan)
 
 
 def _starts(arm) -> np.ndarray:

@@ -376,11 +376,11 @@ class BasePlacer:
         plans the whole tool-path against the other AIRs' present poses (they will have moved by the later
         waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
         each later waypoint against the others' poses at its own step, and report it if it fails."""
+        self._partial, self._partial_lead = None, 0
         if self.checker is not None:
             placement = self._batched(np.asarray(base_prev, float), q_prev, base_z, mobile, others, wp, nm, dr)
             if placement is not None:
                 return placement
-        self._partial, self._partial_lead = None, 0
         frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
         placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
         if not placement.found and self._partial is not None:
@@ -407,6 +407,19 @@ class BasePlacer:
         got = check(base_prev[None], compactions=3, fine=True)
         if complete_chains(got)[0]:
             return self._checked(got, 0, 1, "previous")
+        if not self.problem.arm.closed_form:
+            # The numerical lanes sample the arm's branches where the closed form has them all: the serial
+            # solver, continuous in the joints, from the previous base lays some tool-paths they miss. Taken
+            # before any base moves when its joints change between waypoints no more than a checked chain's
+            # may (`PathCheckConfig.max_step`), so that the plan is held to the built-in arm's rule.
+            frames = self.problem.reach_targets(wp, nm, dr)
+            x_prev = np.concatenate([base_prev, q_prev, [1.0]])
+            path, n = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, True)
+            if path is not None:
+                q = np.asarray(path.x)[:, N_BASE : N_BASE + N_JOINTS]
+                step = np.abs(np.diff(q, axis=0)).max(initial=0.0) / self.problem.limits.joint_cap
+                if step <= self.checker.config.max_step:
+                    return self._result(path, x_prev, 1 + n)
         if not mobile:
             return None
         point = wp.mean(axis=0)

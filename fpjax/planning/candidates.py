@@ -1,10 +1,11 @@
 """Candidate bases checked for a whole tool-path in one batched call (MODEL.md, Stage 2).
 
 For every candidate base pose of a batch, and every waypoint of the tool-path at once:
-1. the roller's poses on the waypoint from the arm's closed-form inverse kinematics (kinematics/arm_ik.py)
-   at `PathCheckConfig.pitches` pitches of the approach and one or three compactions (the roller pressed to
-   mid-range, or also to near either bound: `DEFORMATIONS`), for the `branches` solution families that
-   stay farthest inside the joint limits along the whole tool-path;
+1. the roller's poses on the waypoint from the arm's inverse kinematics (`roller_joints`: the closed form of
+   kinematics/arm_ik.py where it fits the arm, else the numerical multi-start pruned to a few distinct
+   branches, kinematics/ik.py) at `PathCheckConfig.pitches` pitches of the approach and one or three
+   compactions (the roller pressed to mid-range, or also to near either bound: `DEFORMATIONS`), for the
+   `branches` solution families that stay farthest inside the joint limits along the whole tool-path;
 2. each pose's constraint rows (`StepProblem.pose_rows`: the roller, self pairs, the other AIRs as they stand,
    the part, the floor, obstacles; the position and orientation rows; the joint limits) and the base's
    fixture row;
@@ -16,7 +17,9 @@ For every candidate base pose of a batch, and every waypoint of the tool-path at
    waypoint before it executes it (`violation`).
 Every candidate costs the same fixed work (no loop that a lane would wait in), so a batch is one vectorised
 program; the candidate count is padded to a bucket (`bucket`) so that one compiled program serves a run.
-It needs the closed form (`ArmReach.closed_form`); other arms are placed by the serial search (base.py).
+An arm without the closed form is checked so too when `PathCheckConfig.numerical` asks for it: each
+candidate's numerical solve is fixed work (fixed iteration budgets, no lane waits), about ten times the
+closed form's.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from fpjax.kinematics.arm_ik import closed_form_solutions
+from fpjax.kinematics.ik import numerical_branches
 from fpjax.kinematics.reach import arc_frames
 from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields
 from fpjax.planning.solver import violation_of
@@ -50,6 +54,9 @@ class PathCheckConfig:
     max_step: float = 0.6  # the largest joint change (over joint_cap) between consecutive waypoints of a chain
     fine_pitches: int = 17  # the same for a few candidates checked finely (`PathChecker.__call__(fine=True)`)
     fine_branches: int = 8
+    # An arm without the closed form checked in batch too, by its numerical branches (`roller_joints`); off,
+    # the planner places it by the serial search alone (docs/model.md weighs the two).
+    numerical: bool = False
 
 
 class PathCheck(NamedTuple):
@@ -78,6 +85,17 @@ def _params(p: StepParams, m, waypoints, normals, directions, q_prev):
     return p._replace(waypoint=waypoints[m], normal=normals[m], direction=directions[m], q_prev=q_prev)
 
 
+def roller_joints(arm, frames, pitches, branches: int) -> jax.Array:
+    """[M, D, P, S, 6] rad: the joints that put the roller on frames [M, D, 3, 3] (a tool-path's waypoints,
+    one frame per sampled compaction, in the base_top frame) at each of `pitches` [P]: the closed form's
+    S = 16 families for an arm it fits, else S = 2 `branches` lanes of the numerical solver (NaN where a
+    lane did not converge; each lane follows one branch along the waypoints: `ik.numerical_branches`)."""
+    if arm.closed_form:
+        q, _ = closed_form_solutions(arm, frames, pitches, xp=jnp)
+        return q
+    return numerical_branches(arm, frames.swapaxes(0, 1), pitches, 2 * branches).swapaxes(0, 1)
+
+
 def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, frames, wp, nm, dr, count, p):
     """One candidate base [3]: (lead, cost, transition, x [M, 10], violation [M])."""
     robot, lim = problem.robot, problem.limits
@@ -85,12 +103,11 @@ def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, fram
     M = wp.shape[0]
     real = jnp.arange(M) < count
     pitch = np.radians(lim.pitch_deg) - 10 * ANGLE_MARGIN
-    q, _ = closed_form_solutions(
-        problem.arm, _to_base(frames, base, base_z), np.linspace(-pitch, pitch, config.pitches), xp=jnp
-    )  # [M, D, P, 16, 6]: frames [M, D, 3, 3], one per sampled compaction
+    pitches = np.linspace(-pitch, pitch, config.pitches)
+    q = roller_joints(problem.arm, _to_base(frames, base, base_z), pitches, config.branches)
     q = q.reshape((M, -1) + q.shape[-2:])
     lower, upper = robot.lower + LIMIT_MARGIN, robot.upper - LIMIT_MARGIN
-    inside = jnp.all((q >= lower) & (q <= upper), axis=-1)  # [M, D P, 16]
+    inside = jnp.all((q >= lower) & (q <= upper), axis=-1)  # [M, D P, S]
     bends = jnp.minimum(q - lower, upper - q)[..., jnp.array([1, 2, 4])]  # joints 2, 3 and 5, as ik_guesses
     slack = jnp.where(inside, jnp.min(bends, axis=-1), -jnp.inf)
     path_slack = jnp.min(jnp.where(real[:, None], jnp.max(slack, axis=1), jnp.inf), axis=0)  # [16]
@@ -180,8 +197,6 @@ class PathChecker:
     instance's most waypoints)."""
 
     def __init__(self, problem: StepProblem, reach_count: int, config: PathCheckConfig = PathCheckConfig()):
-        if not problem.arm.closed_form:
-            raise ValueError("the batched path check needs an arm the closed form fits (ArmReach.closed_form)")
         self.problem, self.reach_count, self.config = problem, reach_count, config
         self._kernel = jit_with_fields(problem, partial(check_paths, config=config))
         fine = dataclasses.replace(config, pitches=config.fine_pitches, branches=config.fine_branches)

@@ -110,9 +110,10 @@ class Planner:
         reach_count = instance.waypoints.shape[1]  # the instance's most waypoints: tool-paths are padded to it
         self.solver = StepSolver(self.problem, reach_count=reach_count, config=config.solver)
         p = self.problem
-        # The batched whole-tool-path check needs the closed-form inverse kinematics; other arms are placed
-        # by the serial search alone.
-        self.checker = PathChecker(p, reach_count, config.check) if p.arm.closed_form else None
+        # The batched whole-tool-path check: for the closed form's arms, and for others when asked
+        # (PathCheckConfig.numerical); else they are placed by the serial search alone.
+        batched = p.arm.closed_form or config.check.numerical
+        self.checker = PathChecker(p, reach_count, config.check) if batched else None
         self._violation = jit_with_fields(p, _violation)
         self._directions = {}
 

@@ -7,7 +7,10 @@ per second; and the per-step solve time of our jitted augmented-Lagrangian solve
 (the fmincon analogue) on the same per-step problems, same starts, same jitted functions and Jacobians.
 
     python benchmarks/stage2.py [--part dome|curved] [--robot URDF] [--allocation ALLOC.json] [--steps 100]
-                                [--batches 1,8,64,128,256]
+                                [--batches 1,8,64,128,256] [--numerical-check]
+
+--numerical-check: an arm without the closed form checked in batch too (PathCheckConfig(numerical=True));
+without it such an arm is placed by the serial search alone. Run both to compare them.
 
 Without --allocation, Stage 1 runs first (population 200, 500 generations, seed 0: what `fpjax allocate
 PART --airs 2` does) and its chosen solution is planned.
@@ -26,6 +29,8 @@ from scipy.optimize import minimize
 import fpjax.kinematics  # noqa: F401  (float64)
 from fpjax.kinematics.robots import load_robot
 from fpjax.parts import open_part
+from fpjax.planning.candidates import PathCheckConfig
+from fpjax.planning.config import PlannerConfig
 from fpjax.planning.planner import Planner, plan_data
 from fpjax.planning.problem import N_BASE, N_JOINTS
 from fpjax.planning.steps import FEASIBLE
@@ -124,7 +129,7 @@ def candidate_rates(planner: Planner, result, sizes) -> None:
     params = s.params(w[0], nm[0], d[0], q_prev, ring[0], base_z, None)
     print(f"whole-tool-path candidate checks, {planner.instance.ids[k]} ({len(w)} waypoints):")
     if planner.checker is None:
-        print("  (no batched check: the arm has no closed form)")
+        print("  (no batched check: the arm has no closed form; --numerical-check checks it numerically)")
         return
 
     def bases(n):
@@ -197,12 +202,14 @@ def main(argv=None) -> int:
     ap.add_argument("--robot", default="fpjax-6dof", help="built-in robot or URDF file (its spheres beside it)")
     ap.add_argument("--steps", type=int, default=100, help="per-step problems compared with SLSQP (100)")
     ap.add_argument("--batches", default="1,8,64,128,256", help="candidate batch sizes (1,8,64,128,256)")
+    ap.add_argument("--numerical-check", action="store_true", help="batched check of an arm without the closed form")
     args = ap.parse_args(argv)
     part = open_part(args.part)
     airs, sequences = chosen_sequences(part, args.allocation)
     robot = load_robot(args.robot)
     t0 = time.perf_counter()
-    planner = Planner(part.instance, part.mesh, robot)
+    config = PlannerConfig(check=PathCheckConfig(numerical=True)) if args.numerical_check else PlannerConfig()
+    planner = Planner(part.instance, part.mesh, robot, config)
     t_scene = time.perf_counter() - t0
     first = planner.plan(airs, sequences)
     second = planner.plan(airs, sequences)  # the same plan again: compiled

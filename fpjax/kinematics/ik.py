@@ -105,64 +105,86 @@ def numerical_branches(arm, frames: jax.Array, pitches, lanes: int) -> jax.Array
     `lanes` distinct converged ones farthest inside the limits of joints 2, 3 and 5 (the closed form's
     families are ranked so) are then followed across the pitches and along the waypoints, as
     `numerical_lanes` follows all of them: the later waypoints, most of the work, for a few lanes only."""
-    chain = arm.chain
+    chain, pitches = arm.chain, jnp.asarray(pitches)
     lower, upper = jnp.asarray(arm.joint_lower), jnp.asarray(arm.joint_upper)
-    pitches = jnp.asarray(pitches)
-    centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
-    phi = pitches[:, None]
-    z_target = -(jnp.cos(phi) * n[..., None, :] + jnp.sin(phi) * e[..., None, :])  # [B, M, P, 3]
-    x_target = jnp.cross(jnp.cross(n, e)[..., None, :], z_target)
-    centre = jnp.broadcast_to(centre[..., None, :], z_target.shape)
-    targets = (centre, z_target, x_target)
-    wrap = lambda q: jnp.arctan2(jnp.sin(q), jnp.cos(q))  # noqa: E731
-
-    def solve(q, target, iterations):  # q [..., 6] lanes, target: 3 x [..., 3] (broadcast to the lanes)
-        flat = [jnp.broadcast_to(t, q.shape[:-1] + (3,)).reshape(-1, 3) for t in target]
-        solved, err = jax.vmap(partial(_lm, chain, iterations=iterations))(q.reshape(-1, 6), tuple(flat))
-        return solved.reshape(q.shape), err.reshape(q.shape[:-1])
-
-    # Every start at the first waypoint's middle pitch, facing it.
+    targets = _arc_targets(frames, pitches)
     mid = pitches.shape[0] // 2
-    bearing = jnp.arctan2(centre[:, 0, 0, 1], centre[:, 0, 0, 0])  # [B]
-    q0 = jnp.broadcast_to(jnp.asarray(_starts(arm)), (frames.shape[0], STARTS, 6)).at[..., 0].add(bearing[:, None])
-    first = tuple(t[:, 0, mid][:, None] for t in targets)  # [B, 1, 3]
-    q0, err = solve(q0, first, FIRST_ITERATIONS)  # [B, S, 6], [B, S]
-    q_wrapped = wrap(q0)
+    q0, err = _from_starts(chain, jnp.asarray(_starts(arm)), targets, mid)  # [B, S, 6], [B, S]
+    q_wrapped = _wrap(q0)
     inside = jnp.all((q_wrapped >= lower) & (q_wrapped <= upper), axis=-1)
     bends = jnp.minimum(q_wrapped - lower, upper - q_wrapped)[..., jnp.array([1, 2, 4])]
     slack = jnp.where(inside & (err < TOLERANCE), jnp.min(bends, axis=-1), -jnp.inf)  # [B, S]
     # A lane that found what a better (or as good and earlier) lane found adds no branch.
-    same = jnp.max(jnp.abs(wrap(q_wrapped[:, :, None] - q_wrapped[:, None, :])), axis=-1) < 1e-4  # [B, S, S]
+    same = jnp.max(jnp.abs(_wrap(q_wrapped[:, :, None] - q_wrapped[:, None, :])), axis=-1) < 1e-4  # [B, S, S]
     index = jnp.arange(STARTS)
     ahead = (slack[:, :, None] > slack[:, None, :]) | (
         (slack[:, :, None] == slack[:, None, :]) & (index[:, None] < index[None, :])
     )
     repeated = jnp.any(same & ahead & jnp.isfinite(slack)[:, :, None], axis=1)
     _, kept = jax.lax.top_k(jnp.where(repeated, -jnp.inf, slack), lanes)  # [B, lanes]
-    start = jnp.take_along_axis(q0, kept[..., None], axis=1)  # [B, lanes, 6]
+    q, err, _ = _follow(chain, jnp.take_along_axis(q0, kept[..., None], axis=1), targets, mid)
+    return jnp.where((err < TOLERANCE)[..., None], _wrap(q), jnp.nan)
 
-    # Across the first waypoint's pitches, from the middle one out, each lane from its neighbour's solution.
-    by_pitch = tuple(t[:, 0].swapaxes(0, 1)[:, :, None] for t in targets)  # [P, B, 1, 3]
 
-    def pitch(q, target):
-        solved, err = solve(q, target, NEXT_ITERATIONS)
+def _wrap(q):
+    return jnp.arctan2(jnp.sin(q), jnp.cos(q))
+
+
+def _arc_targets(frames, pitches):
+    """The roller's targets on frames [B, M, 3, 3] at pitches [P]: (centre, z_R, x) each [M, B, P, 3], y_R to
+    be normal to x (and to z_R)."""
+    centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
+    phi = pitches[:, None]
+    z_target = -(jnp.cos(phi) * n[..., None, :] + jnp.sin(phi) * e[..., None, :])  # [B, M, P, 3]
+    x_target = jnp.cross(jnp.cross(n, e)[..., None, :], z_target)
+    centre = jnp.broadcast_to(centre[..., None, :], z_target.shape)
+    return tuple(t.swapaxes(0, 1) for t in (centre, z_target, x_target))
+
+
+def _solve(chain, q, target, iterations: int):
+    """Levenberg-Marquardt on every lane of q [..., L, 6] at targets 3 x [..., 3] (each lane its row's):
+    (q [..., L, 6], largest |residual| [..., L])."""
+    flat = [jnp.broadcast_to(t[..., None, :], q.shape[:-1] + (3,)).reshape(-1, 3) for t in target]
+    solved, err = jax.vmap(partial(_lm, chain, iterations=iterations))(q.reshape(-1, 6), tuple(flat))
+    return solved.reshape(q.shape), err.reshape(q.shape[:-1])
+
+
+def _from_starts(chain, starts, targets, mid: int):
+    """Every start [S, 6], joint 1 turned to face the first waypoint, solved at its middle pitch `mid`
+    (targets as `_arc_targets` gives them): ([B, S, 6], [B, S])."""
+    centre = targets[0][0, :, 0]  # [B, 3]
+    q0 = jnp.broadcast_to(starts, (centre.shape[0],) + starts.shape)
+    q0 = q0.at[..., 0].add(jnp.arctan2(centre[:, 1], centre[:, 0])[:, None])
+    return _solve(chain, q0, tuple(t[0, :, mid] for t in targets), FIRST_ITERATIONS)
+
+
+def _follow(chain, start, targets, mid: int, each=None):
+    """Lanes start [B, L, 6], solved at the first waypoint's middle pitch, continued pitch after pitch from
+    the middle one (the pitches are sorted; the middle one is the most often reached) outwards, each from
+    its solution at the neighbouring pitch, so that a lane is one branch across the pitches too; then along
+    the waypoints, every pitch from the lane's solution at the previous waypoint. Returns q [B, M, P, L, 6]
+    and the residuals [B, M, P, L] (unwrapped, unmasked), and each(q) [B, M, ...] of every waypoint's
+    solutions (one waypoint at a time), or None."""
+
+    def step(q, target):
+        solved, err = _solve(chain, q, target, NEXT_ITERATIONS)
         return solved, (solved, err)
 
-    _, (q_up, err_up) = jax.lax.scan(pitch, start, tuple(t[mid:] for t in by_pitch))
-    _, (q_down, err_down) = jax.lax.scan(pitch, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
-    q_first = jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1)  # [B, P, lanes, 6]
-    err_first = jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1)  # [B, P, lanes]
+    by_pitch = tuple(t[0].swapaxes(0, 1) for t in targets)  # [P, B, 3]
+    _, (q_up, err_up) = jax.lax.scan(step, start, tuple(t[mid:] for t in by_pitch))
+    _, (q_down, err_down) = jax.lax.scan(step, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
+    q_first = jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1)  # [B, P, L, 6]
+    err_first = jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1)  # [B, P, L]
 
-    # Along the waypoints, every pitch of a lane from its solution at the previous waypoint.
     def later(q, target):
-        solved, err = solve(q, target, NEXT_ITERATIONS)
-        return solved, (solved, err)
+        solved, err = _solve(chain, q, target, NEXT_ITERATIONS)
+        return solved, (solved, err, None if each is None else each(solved))
 
-    along = tuple(t[:, 1:, :, None].swapaxes(0, 1) for t in targets)  # [M - 1, B, P, 1, 3]
-    _, (rest, rest_err) = jax.lax.scan(later, q_first, along)
-    q = jnp.concatenate([q_first[None], rest]).swapaxes(0, 1)  # [B, M, P, lanes, 6]
+    _, (rest, rest_err, rest_each) = jax.lax.scan(later, q_first, tuple(t[1:] for t in targets))
+    q = jnp.concatenate([q_first[None], rest]).swapaxes(0, 1)  # [B, M, P, L, 6]
     err = jnp.concatenate([err_first[None], rest_err]).swapaxes(0, 1)
-    return jnp.where((err < TOLERANCE)[..., None], wrap(q), jnp.nan)
+    extra = None if each is None else jnp.concatenate([each(q_first)[None], rest_each]).swapaxes(0, 1)
+    return q, err, extra
 
 
 def _starts(arm) -> np.ndarray:
@@ -221,52 +243,15 @@ def _lm(chain, q, target, iterations: int):
 def _numerical(chain, starts, links, frames, pitches):
     """The chain's arrays, starts [S, 6] and links (the shoulder's and the wrist's index) are arguments: one
     compiled solver serves every arm of the same topology. frames [B, M, 3, 3], pitches [P] -> ([B, M, P,
-    S, 6] rad, NaN where unconverged; [B, M, P, S] m the wrist's distance from the shoulder)."""
-    centre, n, e = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
-    phi = pitches[:, None]
-    z_target = -(jnp.cos(phi) * n[..., None, :] + jnp.sin(phi) * e[..., None, :])  # [B, M, P, 3]
-    x_target = jnp.cross(jnp.cross(n, e)[..., None, :], z_target)  # y_R must be normal to it (and to z_R)
-    centre = jnp.broadcast_to(centre[..., None, :], z_target.shape)
-
-    def waypoint(q, target, iterations):  # q [B, P, S, 6]; target: 3 x [B, P, 3]
-        targets = [jnp.broadcast_to(t[:, :, None], q.shape[:-1] + (3,)).reshape(-1, 3) for t in target]
-        solve = jax.vmap(partial(_lm, chain, iterations=iterations))
-        solved, err = solve(q.reshape(-1, 6), tuple(targets))
-        return solved.reshape(q.shape), err.reshape(q.shape[:-1])
+    S, 6] rad, NaN where unconverged; [B, M, P, S] m the wrist's distance from the shoulder). Every lane
+    is followed across the pitches and along the waypoints (`_follow`)."""
 
     def wrist_distance(q):  # [..., 6] -> [...] m, one waypoint at a time (all links' frames are large)
         t = link_transforms(chain, q)
         return jnp.linalg.norm(t[..., links[1], :3, 3] - t[..., links[0], :3, 3], axis=-1)
 
-    bearing = jnp.arctan2(centre[:, 0, 0, 1], centre[:, 0, 0, 0])  # [B]
-    q0 = jnp.broadcast_to(jnp.asarray(starts), (frames.shape[0],) + starts.shape)
-    q0 = q0.at[..., 0].add(bearing[:, None])  # [B, S, 6]
-    targets = (centre.swapaxes(0, 1), z_target.swapaxes(0, 1), x_target.swapaxes(0, 1))  # [M, B, P, 3]
-
-    # The first waypoint pitch after pitch, from the middle one (the pitches are sorted; the middle one is
-    # the most often reached) outwards, each lane from its solution at the neighbouring pitch: lane s is
-    # one branch across the pitches too, so that a branch's best pitch can be picked waypoint by waypoint.
-    def pitch(q, target):
-        solved, err = waypoint(q[:, None], tuple(t[:, None] for t in target), NEXT_ITERATIONS)
-        return solved[:, 0], (solved[:, 0], err[:, 0])
-
+    targets = _arc_targets(frames, pitches)
     mid = len(pitches) // 2
-    by_pitch = tuple(t[0].swapaxes(0, 1) for t in targets)  # [P, B, 3]
-    start, _ = waypoint(q0[:, None], tuple(t[mid][:, None] for t in by_pitch), FIRST_ITERATIONS)
-    _, (q_up, err_up) = jax.lax.scan(pitch, start[:, 0], tuple(t[mid:] for t in by_pitch))
-    _, (q_down, err_down) = jax.lax.scan(pitch, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
-    first = (
-        jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1),  # [B, P, S, 6]
-        jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1),  # [B, P, S]
-    )
-
-    def later(q, target):
-        solved, err = waypoint(q, target, NEXT_ITERATIONS)
-        return solved, (solved, err, wrist_distance(solved))
-
-    _, (rest, rest_err, rest_distance) = jax.lax.scan(later, first[0], tuple(t[1:] for t in targets))
-    q = jnp.concatenate([first[0][None], rest]).swapaxes(0, 1)  # [B, M, P, S, 6]
-    err = jnp.concatenate([first[1][None], rest_err]).swapaxes(0, 1)
-    distance = jnp.concatenate([wrist_distance(first[0])[None], rest_distance]).swapaxes(0, 1)
-    q = jnp.arctan2(jnp.sin(q), jnp.cos(q))
-    return jnp.where((err < TOLERANCE)[..., None], q, jnp.nan), distance
+    start, _ = _from_starts(chain, jnp.asarray(starts), targets, mid)
+    q, err, distance = _follow(chain, start, targets, mid, wrist_distance)
+    return jnp.where((err < TOLERANCE)[..., None], _wrap(q), jnp.nan), distance

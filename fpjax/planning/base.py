@@ -377,11 +377,13 @@ class BasePlacer:
         waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
         each later waypoint against the others' poses at its own step, and report it if it fails."""
         self._partial, self._partial_lead = None, 0
+        self._from_previous = None  # the serial attempt from the previous base, once made: (path, tried)
+        frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
         if self.checker is not None:
-            placement = self._batched(np.asarray(base_prev, float), q_prev, base_z, mobile, others, wp, nm, dr)
+            base_prev = np.asarray(base_prev, float)
+            placement = self._batched(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
             if placement is not None:
                 return placement
-        frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
         placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
         if not placement.found and self._partial is not None:
             tried = placement.candidates_tried
@@ -393,8 +395,9 @@ class BasePlacer:
             return self._result(self._partial, placement.x, tried)
         return placement
 
-    def _batched(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement | None:
-        """The batched checks a, b, c of the module's docstring; None when none lays the whole tool-path."""
+    def _batched(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr, frames) -> Placement | None:
+        """The batched checks a, b, c of the module's docstring; None when none lays the whole tool-path.
+        `frames`: the tool-path's wrist arcs (`problem.reach_targets`)."""
         params = self.solver.params(wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others)
         ws = self.problem.scene.workspace  # [2, 2]: x and y bounds of a base
 
@@ -412,9 +415,9 @@ class BasePlacer:
             # solver, continuous in the joints, from the previous base lays some tool-paths they miss. Taken
             # before any base moves when its joints change between waypoints no more than a checked chain's
             # may (`PathCheckConfig.max_step`), so that the plan is held to the built-in arm's rule.
-            frames = self.problem.reach_targets(wp, nm, dr)
             x_prev = np.concatenate([base_prev, q_prev, [1.0]])
             path, n = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, True)
+            self._from_previous = path, n  # the serial search's first attempt: `_place` does not repeat it
             if path is not None:
                 q = np.asarray(path.x)[:, N_BASE : N_BASE + N_JOINTS]
                 step = np.abs(np.diff(q, axis=0)).max(initial=0.0) / self.problem.limits.joint_cap
@@ -496,7 +499,9 @@ class BasePlacer:
     def _place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr, frames) -> Placement:
         base_prev = np.asarray(base_prev, float)
         x_prev = np.concatenate([base_prev, q_prev, [1.0]])
-        path, tried = self._path_from(x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, not mobile)
+        path, tried = self._from_previous or self._path_from(
+            x_prev, base_prev, base_z, q_prev, others, wp, nm, dr, frames, not mobile
+        )
         if path is not None or not mobile:
             return self._result(path, x_prev, tried)
         if beyond_every_base(self.problem.arm, base_z, frames, np.radians(self.problem.limits.pitch_deg)):

@@ -48,6 +48,10 @@ class CaseConfig:
     generations: int = 500
     seed: int = 0
     plan_steps: int | None = None  # None: the whole plan; N: only its first N steps (quick runs)
+    # Compile Stage 2's kernels in a thread beside Stage 1. Off: on 2 cores the thread slows Stage 1 and
+    # compiles kernels the plan never calls (the serial search's), and case study 2 took longer with it,
+    # its plan the same (benchmarks/case_warm_up.py); it may pay where cores are idle.
+    warm_up: bool = False
     mode: str = "default"  # the preset that made it, for the report's command line
     out: str | None = None
 
@@ -72,7 +76,7 @@ def run_case(config: CaseConfig, paper: PaperTable) -> int:
     args += ["--population", config.population, "--generations", config.generations, "--seed", config.seed]
     stage2 = {**stage1, "plan_steps": config.plan_steps}
     planned = run.done("plan", stage2, "plan.json")
-    warming = None if planned else warm_up_stage2(config.part, config.airs)
+    warming = warm_up_stage2(config.part, config.airs) if config.warm_up and not planned else None
     allocate_once(run, "allocation.json", stage1, args, stage="allocation")
     if warming is not None:
         warming.join()

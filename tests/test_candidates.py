@@ -12,11 +12,31 @@ import pytest
 import fpjax.kinematics  # noqa: F401  (float64)
 from fpjax.planning.base import base_guess, complete_chains, ring_guesses
 from fpjax.planning.candidates import best_chain
+from fpjax.planning.steps import FAR
 from tests.instances import validate_chain
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # the patch's planner is built on that worker
 
 TOOLPATH = 2  # of the patch: L1-P08, five waypoints on the dome's side
+
+
+# The checks run with the shapes the patch's plan (two AIRs) compiled, so that they read its kernels:
+# the other AIR's spheres parked FAR off, as the planner parks an absent AIR, and at least 8 candidates.
+def others_far(planner) -> np.ndarray:
+    """[S, 3]: one other AIR's sphere centres, FAR away."""
+    return np.full((len(planner.robot.spheres.radii), 3), FAR)
+
+
+def check(planner, bases, params):
+    """The checker's result for `bases` [C, 3] (C >= 1), called with at least 8 rows (copies of the
+    first added, their rows dropped)."""
+    bases = np.asarray(bases, np.float64).reshape(-1, 3)
+    c = len(bases)
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    got = planner.checker(
+        np.concatenate([bases, np.repeat(bases[:1], max(0, 8 - c), axis=0)]), np.zeros(6), w, nm, d, params
+    )
+    return type(got)(*(a[:c] for a in got))
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +47,8 @@ def ring(patch_plan):
     placer_center = planner.problem.scene.part_points[:, :2].mean(axis=0)
     bases = np.array([base_guess(placer_center, w.mean(axis=0)), *ring_guesses(placer_center, w.mean(axis=0))])
     base_z = float(planner.robot.base_size[2])
-    params = planner.solver.params(w[0], nm[0], d[0], np.zeros(6), bases[0], base_z, None)
-    got = planner.checker(bases, np.zeros(6), w, nm, d, params)
-    return part, planner, bases, params, got
+    params = planner.solver.params(w[0], nm[0], d[0], np.zeros(6), bases[0], base_z, others_far(planner))
+    return part, planner, bases, params, check(planner, bases, params)
 
 
 def test_every_chain_called_complete_validates_and_costs_its_largest_step(ring):
@@ -51,9 +70,8 @@ def test_every_chain_called_complete_validates_and_costs_its_largest_step(ring):
 
 def test_a_batch_gives_what_each_candidate_gives_alone(ring):
     _, planner, bases, params, got = ring
-    w, nm, d = planner.path_arrays(TOOLPATH)
     for i in (0, 5, 11):
-        alone = planner.checker(bases[i : i + 1], np.zeros(6), w, nm, d, params)
+        alone = check(planner, bases[i], params)  # beside copies of itself only
         assert alone.lead[0] == got.lead[i]
         np.testing.assert_allclose(alone.x[0], got.x[i], rtol=0, atol=1e-12)
         np.testing.assert_allclose(alone.violation[0], got.violation[i], rtol=0, atol=1e-12)
@@ -64,12 +82,13 @@ def test_an_air_standing_on_a_waypoint_stops_every_chain_there(ring):
     w, nm, d = planner.path_arrays(TOOLPATH)
     done = np.flatnonzero(complete_chains(got))
     # A 1 cm sphere of another AIR where the roller's centre must be on waypoint 3 (4 cm above it along n);
-    # waypoint 2 is 8 cm away, farther than the roller's 5 cm spheres, the sphere and the margin.
+    # waypoint 2 is 8 cm away, farther than the roller's 5 cm spheres, the sphere and the margin. The
+    # other AIR's other spheres stay FAR off.
     lift = planner.problem.roller_lift
-    blocked = params._replace(
-        others=jnp.asarray((w[3] + lift * nm[3])[None]), others_radii=jnp.asarray(np.array([0.01]))
-    )
-    stopped = planner.checker(bases[done], np.zeros(6), w, nm, d, blocked)
+    centres, radii = others_far(planner), np.asarray(params.others_radii).copy()
+    centres[0], radii[0] = w[3] + lift * nm[3], 0.01
+    blocked = params._replace(others=jnp.asarray(centres), others_radii=jnp.asarray(radii))
+    stopped = check(planner, bases[done], blocked)
     np.testing.assert_array_equal(stopped.lead, np.full(len(done), 3))
     assert np.all(np.isinf(stopped.cost)) and not complete_chains(stopped).any()
 
@@ -80,7 +99,7 @@ def test_bases_out_of_reach_or_on_the_fixture_lay_nothing(ring):
     out = np.asarray(w[0][:2]) / np.linalg.norm(w[0][:2])
     far = np.array([*(w[0][:2] + 3.0 * out), np.arctan2(-out[1], -out[0])])  # 3 m beyond the first waypoint
     centre = np.array([0.0, 0.0, 0.0])  # under the dome: the base box inside the part's footprint
-    got = planner.checker(np.array([far, centre]), np.zeros(6), w, nm, d, params)
+    got = check(planner, np.array([far, centre]), params)
     np.testing.assert_array_equal(got.lead, [0, 0])
     assert np.all(np.isinf(got.cost))
 
@@ -138,14 +157,14 @@ def test_the_base_search_scored_by_the_batched_check_finds_a_base_that_lays_the_
     ws = planner.scene.workspace
     lower, upper = jnp.asarray([ws[0, 0], ws[1, 0], -np.pi]), jnp.asarray([ws[0, 1], ws[1, 1], np.pi])
     args = planner.checker.arguments(np.zeros(6), w, nm, d, params)
-    before = planner.checker(start[None], np.zeros(6), w, nm, d, params)
+    before = check(planner, start, params)
     assert before.lead[0] == 0
     population = np.asarray(
         placer.search_bases(jax.random.key(0), jnp.asarray(start), jnp.asarray(start), lower, upper, args)
     )
     assert population.shape == (64, 3)
     assert np.all((population >= np.asarray(lower)) & (population <= np.asarray(upper)))
-    got = planner.checker(population, np.zeros(6), w, nm, d, params)
+    got = check(planner, population, params)
     assert complete_chains(got)[0]  # the search's best lays the whole tool-path
 
 

@@ -42,17 +42,32 @@ def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operat
     )
 
 
-@partial(jax.jit, static_argnames=("config",))
-def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config) -> nsga2.NSGA2State:
+def _over_runs(fn, xs, sequential: bool):
+    """fn over the leading (runs) axis of xs: vmapped, or one run after another in the same program
+    (lax.map; each run's numbers are the same either way)."""
+    return jax.lax.map(fn, xs) if sequential else jax.vmap(fn)(xs)
+
+
+@partial(jax.jit, static_argnames=("config", "sequential"))
+def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config, sequential: bool = False):
     ops = _operators(problem, config)
-    return jax.vmap(lambda k: nsga2.init_state(k, ops, config.population))(keys)
+    return _over_runs(lambda k: nsga2.init_state(k, ops, config.population), keys, sequential)
 
 
-@partial(jax.jit, static_argnames=("config",))
-def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config):
+@partial(jax.jit, static_argnames=("config", "sequential"))
+def _chunk(
+    state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config, sequential=False
+):
     ops = _operators(problem, config)
     run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.record_capacity)  # noqa: E731
-    return jax.vmap(run)(state)
+    return _over_runs(run, state, sequential)
+
+
+def runs_sequential(n_runs: int, sharding) -> bool:
+    """Whether `run_nsga2` runs its runs one after another rather than vmapped: on a CPU (one device, no
+    sharding), where vmapping several runs was slower than running them in turn (the population's
+    evaluation already fills the vector units; benchmarks/stage1_runs.py), and never on an accelerator."""
+    return n_runs > 1 and sharding is None and jax.default_backend() == "cpu"
 
 
 @jax.jit
@@ -117,9 +132,9 @@ def runs_sharding(n_runs: int, devices=None) -> jax.sharding.NamedSharding | Non
 def run_nsga2(
     problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False, spread=True
 ):
-    """Independent runs, one per seed, vmapped in one jitted call per chunk; with several accelerators
-    (and `spread`), the runs are split over them (`runs_sharding`: jax places the vmapped axis, the
-    problem is copied to each). Returns the final states (leading axis: runs), the recorded fronts
+    """Independent runs, one per seed, in one jitted call per chunk: vmapped, or on a CPU one after
+    another (`runs_sequential`); with several accelerators (and `spread`), the runs are split over them
+    (`runs_sharding`: jax places the vmapped axis, the problem is copied to each). Returns the final states (leading axis: runs), the recorded fronts
     ([runs, G, min(P, capacity), m] and mask, or None), and timings."""
     keys = jnp.stack([jax.random.key(s) for s in seeds])
     sharding = runs_sharding(len(seeds)) if spread else None
@@ -131,14 +146,15 @@ def run_nsga2(
     done = 0
     t0 = time.perf_counter()
     static = config.compiled()
+    sequential = runs_sequential(len(seeds), sharding)
     with CompileTimer() as compiling:
-        state = _init(problem, keys, static)
+        state = _init(problem, keys, static, sequential)
         if sharding is not None:
             # _init's generation counter comes out replicated, _chunk's split over the runs: one layout
             # for both, so that the second chunk reuses the first one's compiled program.
             state = jax.device_put(state, sharding)
         while done < config.generations:
-            state, (front, mask) = _chunk(state, problem, total, static)
+            state, (front, mask) = _chunk(state, problem, total, static, sequential)
             n_new = min(config.chunk, config.generations - done)
             if config.record_fronts:
                 records.append(np.asarray(front)[:, :n_new])

@@ -2,7 +2,7 @@
 
 For an arm the closed-form inverse kinematics fits, candidate bases are first checked for the whole
 tool-path in batched calls (planning/candidates.py), first success wins:
-a. the previous base pose alone (no base motion), finely sampled and at three compactions;
+a. the previous base pose alone (no base motion), at three compactions;
 b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path, in
    one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
    joint change along it; then the bases between that one and the previous one (`shorter`), in one call.
@@ -401,13 +401,13 @@ class BasePlacer:
         params = self.solver.params(wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others)
         ws = self.problem.scene.workspace  # [2, 2]: x and y bounds of a base
 
-        def check(bases, compactions=1, fine=False):  # every candidate inside the workspace, as the solver's
+        def check(bases, compactions=1):  # every candidate inside the workspace, as the solver's
             bases = np.array(bases, np.float64)  # box keeps it
             if mobile:
                 bases[:, :2] = np.clip(bases[:, :2], ws[:, 0], ws[:, 1])
-            return self.checker(bases, q_prev, wp, nm, dr, params, compactions, fine)
+            return self.checker(bases, q_prev, wp, nm, dr, params, compactions)
 
-        got = check(base_prev[None], compactions=3, fine=True)
+        got = check(base_prev[None], compactions=3)
         if complete_chains(got)[0]:
             return self._checked(got, 0, 1, "previous")
         if not self.problem.arm.closed_form:

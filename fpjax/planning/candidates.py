@@ -24,7 +24,6 @@ closed form's.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from functools import partial
 from typing import NamedTuple
@@ -52,8 +51,6 @@ class PathCheckConfig:
     pitches: int = 9  # sampled pitches of the approach, over the whole allowed range
     branches: int = 4  # solution families kept per candidate (of the closed form's 16)
     max_step: float = 0.6  # the largest joint change (over joint_cap) between consecutive waypoints of a chain
-    fine_pitches: int = 17  # the same for a few candidates checked finely (`PathChecker.__call__(fine=True)`)
-    fine_branches: int = 8
     # An arm without the closed form checked in batch too, by its numerical branches (`roller_joints`); off,
     # the planner places it by the serial search alone (docs/model.md weighs the two).
     numerical: bool = False
@@ -199,8 +196,6 @@ class PathChecker:
     def __init__(self, problem: StepProblem, reach_count: int, config: PathCheckConfig = PathCheckConfig()):
         self.problem, self.reach_count, self.config = problem, reach_count, config
         self._kernel = jit_with_fields(problem, partial(check_paths, config=config))
-        fine = dataclasses.replace(config, pitches=config.fine_pitches, branches=config.fine_branches)
-        self._fine = jit_with_fields(problem, partial(check_paths, config=fine))
 
     @staticmethod
     def bucket(count: int) -> int:
@@ -236,13 +231,11 @@ class PathChecker:
         directions,
         params: StepParams,
         compactions: int = 1,
-        fine: bool = False,
     ) -> PathCheck:
         """Candidate bases [C, 3] for the tool-path (waypoints, normals, directions [M, 3]), the arm at joints
         q_prev [6] before it, base_top's height and the other AIRs as `params` has them (its waypoint, joint
         and base fields are ignored), the roller at 1 or 3 compactions (`DEFORMATIONS`; 3 triples the
-        work), `fine`: sampled more finely (`PathCheckConfig.fine_pitches`, `fine_branches`; for a few
-        candidates): PathCheck with C rows and M waypoints."""
+        work): PathCheck with C rows and M waypoints."""
         bases = np.asarray(bases, np.float64).reshape(-1, N_BASE)
         c, m = len(bases), len(waypoints)
         padded = np.concatenate([bases, np.repeat(bases[:1], self.bucket(c) - c, axis=0)])

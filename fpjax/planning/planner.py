@@ -138,8 +138,8 @@ class Planner:
         search = s.params(w[0], nm[0], d[0], q, base, base_z, others, w_joint=0.0, w_base=1.0, reach=(w, nm, d))
         placer.search(jax.random.key(seed), x0[:-1], free_lower, free_upper, search)
         if self.checker is not None:
-            for count, compactions, fine in ((8, 1, False), (64, 1, False), (64, 3, False), (1, 3, True)):
-                self.checker(np.repeat(base[None], count, axis=0), q, w, nm, d, params, compactions, fine)
+            for count, compactions in ((8, 1), (64, 1), (64, 3), (1, 3)):
+                self.checker(np.repeat(base[None], count, axis=0), q, w, nm, d, params, compactions)
             ws = self.scene.workspace
             box = [jnp.asarray([ws[0, 0], ws[1, 0], -np.pi]), jnp.asarray([ws[0, 1], ws[1, 1], np.pi])]
             placer.search_bases(

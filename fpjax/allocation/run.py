@@ -134,8 +134,9 @@ def run_nsga2(
 ):
     """Independent runs, one per seed, in one jitted call per chunk: vmapped, or on a CPU one after
     another (`runs_sequential`); with several accelerators (and `spread`), the runs are split over them
-    (`runs_sharding`: jax places the vmapped axis, the problem is copied to each). Returns the final states (leading axis: runs), the recorded fronts
-    ([runs, G, min(P, capacity), m] and mask, or None), and timings."""
+    (`runs_sharding`: jax places the vmapped axis, the problem is copied to each). Returns the final
+    states (leading axis: runs), the recorded fronts ([runs, G, min(P, capacity), m] and mask, or None),
+    and timings."""
     keys = jnp.stack([jax.random.key(s) for s in seeds])
     sharding = runs_sharding(len(seeds)) if spread else None
     if sharding is not None:

@@ -32,6 +32,16 @@ WAYPOINT_BUCKET = 8  # waypoints are padded to a power of 2 below it, a multiple
 # solver serves many tool-paths
 
 
+BENDS = (1, 2, 4)  # joints 2, 3 and 5 (shoulder, elbow, wrist bends): branches are ranked by their slack
+
+
+def bend_slack(q, lower, upper, xp=jnp):
+    """[...] rad: how far joints 2, 3 and 5 of q [..., 6] stay inside the limits lower, upper [6] (the least
+    of the three), -inf where any joint is outside them (or q is NaN); `xp`: numpy or jax.numpy."""
+    inside = xp.all((q >= lower) & (q <= upper), axis=-1)
+    return xp.where(inside, xp.min(xp.minimum(q - lower, upper - q)[..., list(BENDS)], axis=-1), -xp.inf)
+
+
 _fk = jax.jit(link_transforms)  # the chain is an argument (a pytree): one program a topology and shape
 
 
@@ -111,9 +121,7 @@ def numerical_branches(arm, frames: jax.Array, pitches, lanes: int) -> jax.Array
     mid = pitches.shape[0] // 2
     q0, err = _from_starts(chain, jnp.asarray(_starts(arm)), targets, mid)  # [B, S, 6], [B, S]
     q_wrapped = _wrap(q0)
-    inside = jnp.all((q_wrapped >= lower) & (q_wrapped <= upper), axis=-1)
-    bends = jnp.minimum(q_wrapped - lower, upper - q_wrapped)[..., jnp.array([1, 2, 4])]
-    slack = jnp.where(inside & (err < TOLERANCE), jnp.min(bends, axis=-1), -jnp.inf)  # [B, S]
+    slack = jnp.where(err < TOLERANCE, bend_slack(q_wrapped, lower, upper), -jnp.inf)  # [B, S]
     # A lane that found what a better (or as good and earlier) lane found adds no branch.
     same = jnp.max(jnp.abs(_wrap(q_wrapped[:, :, None] - q_wrapped[:, None, :])), axis=-1) < 1e-4  # [B, S, S]
     index = jnp.arange(STARTS)
@@ -166,20 +174,16 @@ def _follow(chain, start, targets, mid: int, each=None):
     and the residuals [B, M, P, L] (unwrapped, unmasked), and each(q) [B, M, ...] of every waypoint's
     solutions (one waypoint at a time), or None."""
 
-    def step(q, target):
-        solved, err = _solve(chain, q, target, NEXT_ITERATIONS)
-        return solved, (solved, err)
-
-    by_pitch = tuple(t[0].swapaxes(0, 1) for t in targets)  # [P, B, 3]
-    _, (q_up, err_up) = jax.lax.scan(step, start, tuple(t[mid:] for t in by_pitch))
-    _, (q_down, err_down) = jax.lax.scan(step, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
-    q_first = jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1)  # [B, P, L, 6]
-    err_first = jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1)  # [B, P, L]
-
-    def later(q, target):
+    def step(q, target, each=None):
         solved, err = _solve(chain, q, target, NEXT_ITERATIONS)
         return solved, (solved, err, None if each is None else each(solved))
 
+    by_pitch = tuple(t[0].swapaxes(0, 1) for t in targets)  # [P, B, 3]
+    _, (q_up, err_up, _) = jax.lax.scan(step, start, tuple(t[mid:] for t in by_pitch))
+    _, (q_down, err_down, _) = jax.lax.scan(step, q_up[0], tuple(t[:mid][::-1] for t in by_pitch))
+    q_first = jnp.concatenate([q_down[::-1], q_up]).swapaxes(0, 1)  # [B, P, L, 6]
+    err_first = jnp.concatenate([err_down[::-1], err_up]).swapaxes(0, 1)  # [B, P, L]
+    later = partial(step, each=each)
     _, (rest, rest_err, rest_each) = jax.lax.scan(later, q_first, tuple(t[1:] for t in targets))
     q = jnp.concatenate([q_first[None], rest]).swapaxes(0, 1)  # [B, M, P, L, 6]
     err = jnp.concatenate([err_first[None], rest_err]).swapaxes(0, 1)

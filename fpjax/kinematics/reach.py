@@ -180,7 +180,7 @@ def joint_reach(
     joints 4 and 6 within theirs. Collisions are not checked. The pitch is sampled (`samples` over
     [-max_pitch, max_pitch]), so a window narrower than a sample step can be missed: for planning
     margins, not for certainties (`within_reach` is certain)."""
-    from fpjax.kinematics.ik import roller_solutions
+    from fpjax.kinematics.ik import BENDS, roller_solutions
 
     shoulders = np.asarray(shoulders, np.float64).reshape(-1, 1, 3)
     frames = np.asarray(frames, np.float64)
@@ -190,7 +190,7 @@ def joint_reach(
         samples = min(samples, NUMERICAL_PITCHES)
     q, distance = roller_solutions(arm, local, np.linspace(-max_pitch, max_pitch, samples))
     stretch = (distance <= fraction * arm.farthest) & (distance >= arm.nearest / fraction)
-    margins = np.where(np.isin(np.arange(len(arm.joint_lower)), [1, 2, 4]), margin, 0.0)
+    margins = np.where(np.isin(np.arange(len(arm.joint_lower)), BENDS), margin, 0.0)
     within = np.all((q >= arm.joint_lower + margins) & (q <= arm.joint_upper - margins), axis=-1)
     return np.any(stretch & within, axis=(-1, -2))
 

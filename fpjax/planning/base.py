@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
 
-from fpjax.kinematics.ik import roller_solutions
+from fpjax.kinematics.ik import bend_slack, roller_solutions
 from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.planning.candidates import PathCheck, PathCheckConfig, PathChecker, check_paths
 from fpjax.planning.config import DEFAULT_PLACEMENT, PlacementConfig
@@ -170,8 +170,7 @@ def ik_guesses(
     q, _ = roller_solutions(problem.arm, frames, np.linspace(-pitch, pitch, config.ik_pitches))  # [M, P, S, 6]
     margin = np.radians(config.ik_margin_deg)
     lower, upper = problem.robot.lower + margin, problem.robot.upper - margin
-    slack = np.min(np.minimum(q - lower, upper - q)[..., [1, 2, 4]], axis=-1)
-    slack = np.where(np.all((q >= lower) & (q <= upper), axis=-1), slack, -np.inf)  # [M, P, S]
+    slack = bend_slack(q, lower, upper, xp=np)  # [M, P, S]
     path_slack = np.min(np.max(slack, axis=1), axis=0)  # [S]: the family's worst waypoint, best pitch each
     first = q[0]  # [P, S, 6]
     candidates = [(family, int(np.argmax(slack[0, :, family]))) for family in np.flatnonzero(np.isfinite(path_slack))]

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from fpjax.kinematics.arm_ik import closed_form_solutions
-from fpjax.kinematics.ik import numerical_branches
+from fpjax.kinematics.ik import bend_slack, numerical_branches
 from fpjax.kinematics.reach import arc_frames
 from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields
 from fpjax.planning.solver import violation_of
@@ -104,9 +104,8 @@ def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, fram
     q = roller_joints(problem.arm, _to_base(frames, base, base_z), pitches, config.branches)
     q = q.reshape((M, -1) + q.shape[-2:])
     lower, upper = robot.lower + LIMIT_MARGIN, robot.upper - LIMIT_MARGIN
-    inside = jnp.all((q >= lower) & (q <= upper), axis=-1)  # [M, D P, S]
-    bends = jnp.minimum(q - lower, upper - q)[..., jnp.array([1, 2, 4])]  # joints 2, 3 and 5, as ik_guesses
-    slack = jnp.where(inside, jnp.min(bends, axis=-1), -jnp.inf)
+    slack = bend_slack(q, lower, upper)  # [M, D P, S]: as ik_guesses ranks families
+    inside = jnp.isfinite(slack)
     path_slack = jnp.min(jnp.where(real[:, None], jnp.max(slack, axis=1), jnp.inf), axis=0)  # [16]
     _, kept = jax.lax.top_k(path_slack, config.branches)
     qs = q[:, :, kept].reshape(M, -1, N_JOINTS)

@@ -1,12 +1,14 @@
-"""Several Stage 1 runs in one program: vmapped against one after another (lax.map), in the same run.
+"""Several Stage 1 runs: vmapped in one program, one after another in one program (lax.map), and one
+after another with the one-run program (what `run_nsga2` does on a CPU), in the same run.
 
     python benchmarks/stage1_runs.py                       # the dome and the curved panel, 5 runs, 100 generations
     python benchmarks/stage1_runs.py --runs 3 --generations 200 --parts dome
 
-`run_nsga2` runs several seeds one after another on a CPU and vmapped elsewhere (`runs_sequential`).
-For each part (2 AIRs, population 200), both ways are compiled, then timed in alternating pairs (this
-machine's speed drifts); prints each way's seconds, their ratio per pair, and whether both give the same
-final populations and objectives, bit for bit.
+`run_nsga2` runs several seeds one after another on a CPU, each with the program a single run compiles,
+and vmapped elsewhere (`runs_sequential`). For each part (2 AIRs, population 200), every way is compiled,
+then timed in alternating rounds (this machine's speed drifts); prints each way's seconds, the ratios to
+the vmapped program per round, and whether all give the same final populations and objectives, bit for
+bit.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import dataclasses
 import os
 import sys
 import time
+from functools import partial
 
 import numpy as np
 
@@ -31,14 +34,33 @@ from fpjax.config import Stage1Config, identical_airs  # noqa: E402
 from fpjax.surfaces import PAPER_PARTS  # noqa: E402
 
 
-def search(problem, keys, config: Stage1Config, sequential: bool):
+@partial(jax.jit, static_argnames="config")
+def _init_map(problem, keys, config):
+    """_init's runs one after another in one program."""
+    return jax.lax.map(lambda k: jax.tree.map(lambda x: x[0], _init(problem, k[None], config)), keys)
+
+
+@partial(jax.jit, static_argnames="config")
+def _chunk_map(state, problem, total, config):
+    """_chunk's runs one after another in one program."""
+    one = lambda s: jax.tree.map(lambda x: x[0], _chunk(jax.tree.map(lambda x: x[None], s), problem, total, config))  # noqa: E731
+    return jax.lax.map(one, state)
+
+
+WAYS = ("vmapped", "lax.map", "one-run program")
+
+
+def search(problem, keys, config: Stage1Config, way: str):
     """(final state, seconds) of `config.generations` generations of every run (compiled already)."""
     static = config.compiled()
+    init, chunk = (_init_map, _chunk_map) if way == "lax.map" else (_init, _chunk)
+    groups = [keys[i : i + 1] for i in range(len(keys))] if way == "one-run program" else [keys]
     t0 = time.perf_counter()
-    state = _init(problem, keys, static, sequential)
+    states = [init(problem, k, static) for k in groups]
     total = jnp.int32(config.generations)
     for _ in range(-(-config.generations // config.chunk)):
-        state, _ = _chunk(state, problem, total, static, sequential)
+        states = [chunk(s, problem, total, static)[0] for s in states]
+    state = jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
     state = jax.block_until_ready(state)
     return state, time.perf_counter() - t0
 
@@ -54,7 +76,7 @@ def main() -> int:
     parser.add_argument("--parts", default="dome,curved")
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--generations", type=int, default=100)
-    parser.add_argument("--pairs", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
     print(f"{jax.default_backend()}, {os.cpu_count()} cores; {args.runs} runs of population 200")
     same = True
@@ -65,16 +87,14 @@ def main() -> int:
         config = Stage1Config(generations=args.generations)
         keys = jnp.stack([jax.random.key(s) for s in range(args.runs)])
         warm = dataclasses.replace(config, generations=config.chunk)
-        for sequential in (False, True):  # compile both
-            search(problem, keys, warm, sequential)
-        for pair in range(args.pairs):
-            (a, t_vmap), (b, t_seq) = (search(problem, keys, config, s) for s in (False, True))
-            print(
-                f"  {name}, {args.generations} generations, pair {pair + 1}: vmapped {t_vmap:.2f} s, "
-                f"one after another {t_seq:.2f} s: {t_vmap / t_seq:.2f}x"
-            )
-            same &= all(np.array_equal(x, y) for x, y in zip(plain(a), plain(b)))
-    print(f"the same states both ways: {'yes' if same else 'NO'}")
+        for way in WAYS:  # compile each
+            search(problem, keys, warm, way)
+        for r in range(args.rounds):
+            (ref, t_ref), *others = (search(problem, keys, config, way) for way in WAYS)
+            times = ", ".join(f"{way} {t:.2f} s ({t_ref / t:.2f}x)" for way, (_, t) in zip(WAYS[1:], others))
+            print(f"  {name}, {args.generations} generations, round {r + 1}: vmapped {t_ref:.2f} s, {times}")
+            same &= all(np.array_equal(x, y) for other, _ in others for x, y in zip(plain(ref), plain(other)))
+    print(f"the same states every way: {'yes' if same else 'NO'}")
     return 0 if same else 1
 
 

@@ -45,11 +45,9 @@ class Config:
 
 
 DEFAULT = Config()
-# quick: the whole study on each search's initial population of 40 (no generation: its seven searches
+# quick: the whole study on each search's initial population (no generation: its seven searches
 # compile no generation step, which is most of their compiling), for the tests and a first look
-QUICK = dataclasses.replace(
-    DEFAULT, parts=("dome",), airs=(1, 2), population=40, generations=0, plan_fixed=False, mode="quick"
-)
+QUICK = dataclasses.replace(DEFAULT, parts=("dome",), airs=(1, 2), generations=0, plan_fixed=False, mode="quick")
 FULL = dataclasses.replace(DEFAULT, population=1000, generations=5000, mode="full")
 CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 

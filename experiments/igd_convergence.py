@@ -3,8 +3,8 @@ wide runs, then independent runs at the usual settings recording their front eve
 IGD (Eq. 25) of each generation's front to PF*, averaged over the runs; the report gives the improvement
 from the first generation to the last beside the paper's (95 % on the curved part, 42 % on the dome).
 
-Each part's runs are vmapped in one jitted call (fpjax.allocation.run.run_nsga2); PF* and the curves are
-written as soon as they are made, so a restarted study skips them.
+Each part's runs go through one call of fpjax.allocation.run.run_nsga2 (vmapped, or on a CPU one after
+another); PF* and the curves are written as soon as they are made, so a restarted study skips them.
 
     python -m experiments.igd_convergence [--quick | --full]
 """
@@ -73,7 +73,7 @@ CONFIGS = {"default": DEFAULT, "quick": QUICK, "full": FULL}
 
 
 def _search(part: str, config: Config, population: int, generations: int, seeds: tuple[int, ...]):
-    """Runs of NSGA-II on `part`, one per seed, vmapped: (final states, recorded fronts and masks)."""
+    """Runs of NSGA-II on `part`, one per seed (`run_nsga2`): (final states, recorded fronts and masks)."""
     import fpjax.allocation  # noqa: F401
     from fpjax.allocation.problem import build_problem
     from fpjax.allocation.run import run_nsga2

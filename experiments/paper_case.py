@@ -188,11 +188,12 @@ def write_report(folder: Path, paper: PaperTable, command: str) -> str:
 
 
 def presets(module: str, part: str) -> dict[str, CaseConfig]:
-    """Default (a few minutes on 2 cores), quick (about a minute: a small search, the plan's first steps)
-    and full (a search five times wider and ten times longer, meant for a GPU)."""
+    """Default (a few minutes on 2 cores), quick (about a minute: 20 generations of the default population,
+    the search a default run compiles, and the plan's first steps) and full (a search five times wider and
+    ten times longer, meant for a GPU)."""
     default = CaseConfig(module=module, part=part)
     return {
         "default": default,
-        "quick": dataclasses.replace(default, population=40, generations=20, plan_steps=12, mode="quick"),
+        "quick": dataclasses.replace(default, generations=20, plan_steps=12, mode="quick"),
         "full": dataclasses.replace(default, population=1000, generations=5000, mode="full"),
     }

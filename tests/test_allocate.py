@@ -31,10 +31,14 @@ def recompute(instance, airs, sequences, fixed):
     return reference_objectives(instance, airs, [[instance.index[p] for p in seq] for seq in sequences], fixed)
 
 
+# Six AIRs of different speeds and transition times; two alike, as test_same_seed_... and the command
+# have them (the time grid's sizes follow the AIRs: the same ones share one compiled search).
+UNLIKE = tuple(AIRSpec(f"a{i}", speed=0.1 + 0.01 * i, transition_time=10.0 + i) for i in range(6))
+
+
 @pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
-@pytest.mark.parametrize("n_airs", [2, 6])
-def test_front_is_valid_and_recomputable(panel, n_airs, tmp_path):
-    airs = tuple(AIRSpec(f"a{i}", speed=0.1 + 0.01 * i, transition_time=10.0 + i) for i in range(n_airs))
+@pytest.mark.parametrize("airs", [identical_airs(2, transition_time=10.0), UNLIKE], ids=["2", "6"])
+def test_front_is_valid_and_recomputable(panel, airs, tmp_path):
     result = allocate(panel, airs, SMALL)
     path = tmp_path / "alloc.json"
     path.write_text(dumps(allocation_to_json(result, "panel", "panel.json")))
@@ -241,24 +245,27 @@ def test_airs_file_bases_without_a_yaw_face_the_part():
     assert parse_airs(airs, "airs.json")[0].yaw == 0.0  # no part to face: yaw 0
 
 
+# SMALL's search on the panel (its one-run program, which the runs in this process reuse, one after the
+# other), 30 generations: two chunks (25 and 5) that must share one compiled _chunk, and their fronts.
 SPREAD_SCRIPT = """
 import sys, jax, numpy as np
 import fpjax.allocation
 from fpjax.allocation.problem import build_problem
 from fpjax.allocation.run import run_nsga2, runs_sharding
-from fpjax.config import Stage1Config
-from tests.instances import hand_instance, hand_airs
+from fpjax.config import Stage1Config, identical_airs
+from tests.instances import flat_panel
 assert len(jax.devices()) == 2
 assert runs_sharding(3) is None and len(runs_sharding(4).device_set) == 2
-problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
-spread, (h, m), timing = run_nsga2(problem, config, (0, 1))
+problem = build_problem(flat_panel(), identical_airs(2, transition_time=10.0))
+spread, (h, m), timing = run_nsga2(problem, Stage1Config(population=16, generations=30, record_fronts=True), (0, 1))
 print(len(spread.objectives.sharding.device_set), timing["compiles"])  # _init, then one _chunk for both chunks
 arrays = dict(objectives=spread.objectives, perm=spread.population.perm, h=h, m=m)
-np.savez(sys.argv[1], **{k: np.asarray(v) for k, v in arrays.items() if v is not None})  # fronts: when recorded
+np.savez(sys.argv[1], **{k: np.asarray(v) for k, v in arrays.items()})
 """
 
 
-def test_independent_runs_spread_over_two_devices_give_the_same_results(tmp_path):
+@pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker
+def test_independent_runs_spread_over_two_devices_give_the_same_results(panel, tmp_path):
     # Two CPU devices stand in for two accelerators (XLA's host device count, in a fresh process); the
     # same runs on this process's one device give the same numbers.
     import os
@@ -268,8 +275,6 @@ def test_independent_runs_spread_over_two_devices_give_the_same_results(tmp_path
 
     from fpjax.allocation.problem import build_problem
     from fpjax.allocation.run import run_nsga2
-    from fpjax.config import Stage1Config
-    from tests.instances import hand_airs, hand_instance
 
     root = Path(__file__).resolve().parent.parent
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "PYTHONPATH": str(root)}
@@ -278,12 +283,12 @@ def test_independent_runs_spread_over_two_devices_give_the_same_results(tmp_path
     out = subprocess.run(args, env=env, cwd=root, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["2", "2"]
-    problem, config = build_problem(hand_instance(), hand_airs()), Stage1Config(population=4, generations=2, chunk=1)
-    alone, (h, m), _ = run_nsga2(problem, config, (0, 1))
+    problem = build_problem(panel, identical_airs(2, transition_time=10.0))
+    alone, (h, m), _ = run_nsga2(problem, dataclasses.replace(SMALL, generations=30, record_fronts=True), (0, 1))
     assert len(alone.objectives.sharding.device_set) == 1
     spread = np.load(saved)
     mine = {"objectives": alone.objectives, "perm": alone.population.perm, "h": h, "m": m}
-    mine = {k: np.asarray(v) for k, v in mine.items() if v is not None}
-    assert sorted(spread.files) == sorted(mine)
+    mine = {k: np.asarray(v) for k, v in mine.items()}
+    assert sorted(spread.files) == sorted(mine) and mine["h"].shape == (2, 30, 16, 3)
     for name, value in mine.items():
         assert np.array_equal(spread[name], value), name

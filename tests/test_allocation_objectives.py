@@ -37,7 +37,7 @@ def test_hand_worked_two_airs_three_toolpaths():
     # 3 but must wait for B: start 5 (idle 2), finish 6. Makespan 6 = (1 + 1) + (1 + 1) + 2 idle.
     problem = build_problem(hand_instance(), hand_airs(), dtype=jnp.float64)
     chrom = Chromosome(jnp.array([0, 1, 2], jnp.int32), jnp.array([[1, 1], [1, 0]], jnp.int32))
-    sched = schedule(problem, chrom)
+    sched = jax.jit(schedule)(problem, chrom)  # one program (as the search runs it), not each operation
     assert sched.start.tolist() == [1.0, 1.0, 5.0]
     assert sched.finish.tolist() == [2.0, 5.0, 6.0]
     assert sched.idle.tolist() == [0.0, 0.0, 2.0]
@@ -50,7 +50,7 @@ def test_hand_worked_two_airs_three_toolpaths():
     assert got["consecutive_distance"] == pytest.approx(2.0, abs=1e-12)
     # Reachability: AIR 0 to (0,0,0): 0+0+1+2+2+2+sqrt(5); AIR 1 to (3,0,0): 2+2+1+0+1+2.
     assert got["reachability"] == pytest.approx(7.0 + math.sqrt(5) + 8.0, abs=1e-12)
-    pos, active = end_effector_positions(problem, chrom, sched)
+    pos, active = jax.jit(end_effector_positions)(problem, chrom, sched)
     np.testing.assert_allclose(pos[0, :7, :2], [[0, 0], [0, 0], [1, 0], [2, 0], [2, 0], [2, 0], [2, 1]], atol=1e-12)
     assert active[1, :7].tolist() == [True] * 6 + [False]
 

@@ -29,7 +29,7 @@ def check_case_report(out, code, module, paper_chosen, paper_best_makespan):
         assert (out / name).stat().st_size > 0
     alloc = json.loads((out / "allocation.json").read_text())
     plan = json.loads((out / "plan.json").read_text())
-    assert alloc["run"]["population"] == 40 and alloc["run"]["generations"] == 20
+    assert alloc["run"]["population"] == 200 and alloc["run"]["generations"] == 20
     assert len(plan["steps"]) == 12  # the quick preset plans the first 12 steps
     # Those steps are feasible and every waypoint due by the last of them is planned.
     report = plan["report"]

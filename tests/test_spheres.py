@@ -113,6 +113,11 @@ def test_clearance_gradient_matches_finite_differences(robot):
     assert np.abs(g - fd).max() < 1e-6
 
 
+# Jitted, as the planner runs them: one program per example's shapes, not one per operation.
+_grid_clearances = jax.jit(PointGrid.clearances)
+_brute_clearances = jax.jit(brute_clearances)
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), cell=st.sampled_from([0.1, 0.2, 0.35]))
 def test_point_grid_is_exact_near_contact(seed, cell):
@@ -121,12 +126,12 @@ def test_point_grid_is_exact_near_contact(seed, cell):
     centers = rng.uniform(-1.4, 1.4, size=(64, 3))
     radii = rng.uniform(0.02, 0.08, size=64)
     grid = PointGrid.build(points, cell)
-    ours = np.asarray(grid.clearances(jnp.asarray(centers), radii))
+    ours = np.asarray(_grid_clearances(grid, jnp.asarray(centers), radii))
     ref = np.linalg.norm(points[None] - centers[:, None], axis=-1).min(axis=1) - radii
     near = ref < cell - radii
     assert np.abs(ours[near] - ref[near]).max(initial=0.0) < 1e-9
     assert np.allclose(ours[~near], cell - radii[~near])  # far: capped at the cell, a lower bound
-    assert np.abs(np.asarray(brute_clearances(points, jnp.asarray(centers), radii)) - ref).max() < 1e-9
+    assert np.abs(np.asarray(_brute_clearances(points, jnp.asarray(centers), radii)) - ref).max() < 1e-9
 
 
 def test_distance_field_is_exact_at_nodes_and_within_its_bound():

@@ -1,5 +1,6 @@
 """The issue's bar on the paper's parts: with 2 AIRs, 5 seeds out of 5 reach work / n within 0.5 %, and
-the front spans the trade-off. Five runs per part are vmapped in one jitted call (default settings)."""
+the front spans the trade-off. Five runs per part, default settings (on a CPU one after another, each with
+the program a single run compiles: the quick case studies' searches read it back)."""
 
 import numpy as np
 import pytest

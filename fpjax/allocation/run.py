@@ -42,31 +42,24 @@ def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operat
     )
 
 
-def _over_runs(fn, xs, sequential: bool):
-    """fn over the leading (runs) axis of xs: vmapped, or one run after another in the same program
-    (lax.map; each run's numbers are the same either way)."""
-    return jax.lax.map(fn, xs) if sequential else jax.vmap(fn)(xs)
-
-
-@partial(jax.jit, static_argnames=("config", "sequential"))
-def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config, sequential: bool = False):
+@partial(jax.jit, static_argnames="config")
+def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config):
     ops = _operators(problem, config)
-    return _over_runs(lambda k: nsga2.init_state(k, ops, config.population), keys, sequential)
+    return jax.vmap(lambda k: nsga2.init_state(k, ops, config.population))(keys)
 
 
-@partial(jax.jit, static_argnames=("config", "sequential"))
-def _chunk(
-    state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config, sequential=False
-):
+@partial(jax.jit, static_argnames="config")
+def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config):
     ops = _operators(problem, config)
     run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.record_capacity)  # noqa: E731
-    return _over_runs(run, state, sequential)
+    return jax.vmap(run)(state)
 
 
 def runs_sequential(n_runs: int, sharding) -> bool:
-    """Whether `run_nsga2` runs its runs one after another rather than vmapped: on a CPU (one device, no
-    sharding), where vmapping several runs was slower than running them in turn (the population's
-    evaluation already fills the vector units; benchmarks/stage1_runs.py), and never on an accelerator."""
+    """Whether `run_nsga2` runs its runs one after another, each with the one-run program, rather than
+    vmapped: on a CPU (one device, no sharding), where vmapping several runs was slower than running them
+    in turn (the population's evaluation already fills the vector units; benchmarks/stage1_runs.py), and
+    never on an accelerator. The one-run program is the one `allocate` compiles: several seeds share it."""
     return n_runs > 1 and sharding is None and jax.default_backend() == "cpu"
 
 
@@ -132,38 +125,40 @@ def runs_sharding(n_runs: int, devices=None) -> jax.sharding.NamedSharding | Non
 def run_nsga2(
     problem: AllocationProblem, config: Stage1Config, seeds: tuple[int, ...], progress: bool = False, spread=True
 ):
-    """Independent runs, one per seed, in one jitted call per chunk: vmapped, or on a CPU one after
-    another (`runs_sequential`); with several accelerators (and `spread`), the runs are split over them
-    (`runs_sharding`: jax places the vmapped axis, the problem is copied to each). Returns the final
-    states (leading axis: runs), the recorded fronts ([runs, G, min(P, capacity), m] and mask, or None),
-    and timings."""
+    """Independent runs, one per seed: vmapped in one jitted call per chunk, or on a CPU one after another
+    with the one-run program (`runs_sequential`); with several accelerators (and `spread`), the runs are
+    split over them (`runs_sharding`: jax places the vmapped axis, the problem is copied to each). Returns
+    the final states (leading axis: runs), the recorded fronts ([runs, G, min(P, capacity), m] and mask,
+    or None), and timings."""
     keys = jnp.stack([jax.random.key(s) for s in seeds])
     sharding = runs_sharding(len(seeds)) if spread else None
     if sharding is not None:
         keys = jax.device_put(keys, sharding)
+    # Each group of runs is one vmapped call per chunk: all runs together, or (sequential) one each.
+    groups = [keys[i : i + 1] for i in range(len(seeds))] if runs_sequential(len(seeds), sharding) else [keys]
     total = jnp.int32(config.generations)
     records, masks = [], []
     bar = Progress(config.generations, progress)
     done = 0
     t0 = time.perf_counter()
     static = config.compiled()
-    sequential = runs_sequential(len(seeds), sharding)
     with CompileTimer() as compiling:
-        state = _init(problem, keys, static, sequential)
+        states = [_init(problem, k, static) for k in groups]
         if sharding is not None:
             # _init's generation counter comes out replicated, _chunk's split over the runs: one layout
             # for both, so that the second chunk reuses the first one's compiled program.
-            state = jax.device_put(state, sharding)
+            states = [jax.device_put(states[0], sharding)]
         while done < config.generations:
-            state, (front, mask) = _chunk(state, problem, total, static, sequential)
+            states, fronts = zip(*(_chunk(s, problem, total, static) for s in states))
             n_new = min(config.chunk, config.generations - done)
             if config.record_fronts:
-                records.append(np.asarray(front)[:, :n_new])
-                masks.append(np.asarray(mask)[:, :n_new])
+                records.append(np.concatenate([np.asarray(front)[:, :n_new] for front, _ in fronts]))
+                masks.append(np.concatenate([np.asarray(mask)[:, :n_new] for _, mask in fronts]))
             done += n_new
             if progress:
-                jax.block_until_ready(state)
+                jax.block_until_ready(states)
             bar.show(done)
+        state = states[0] if len(states) == 1 else jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
         state = jax.block_until_ready(state)
     wall = time.perf_counter() - t0
     history = (np.concatenate(records, axis=1), np.concatenate(masks, axis=1)) if records else (None, None)

@@ -1,9 +1,11 @@
 """Stage 2 on parts fpjax has never seen: generated meshes (a 1 x 0.5 m doubly curved skin, a larger one, a
 cylinder section, a saddle), their tool-paths from `fpjax toolpaths`, Stage 1 (`fpjax allocate PART.json
---airs N`), then `fpjax plan`, validated against the mesh, exactly as a user runs them. Prints per part and
-AIR count: tool-paths, steps, base moves, unreached waypoints, the verdict and the plan's time.
+--airs N`), then `fpjax plan`, validated against the mesh, exactly as a user runs them. A built-in part
+(dome, curved) is allocated by its name, for more AIRs than its case study's. Prints per part and AIR
+count: tool-paths, steps, base moves, unreached waypoints, the verdict and the commands' times.
 
     python benchmarks/generated_parts.py [--parts skin,skin-large,cylinder,saddle] [--airs 2,3] [--out DIR]
+    python benchmarks/generated_parts.py --parts dome,curved --airs 3,4
 """
 
 from __future__ import annotations
@@ -63,6 +65,9 @@ PARTS = {
 }
 
 
+BUILT_IN = ("dome", "curved")
+
+
 def run(command: list[str]) -> tuple[int, str, float]:
     t = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
@@ -71,27 +76,31 @@ def run(command: list[str]) -> tuple[int, str, float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", default=",".join(PARTS))
+    ap.add_argument("--parts", default=",".join(PARTS), help=f"of {', '.join([*PARTS, *BUILT_IN])}")
     ap.add_argument("--airs", default="2,3")
     ap.add_argument("--out", help="folder for the meshes, instances, allocations and plans (default: temporary)")
     args = ap.parse_args(argv)
+    unknown = [p for p in args.parts.split(",") if p not in PARTS and p not in BUILT_IN]
+    if unknown:
+        ap.error(f"--parts: unknown part: {', '.join(unknown)}")
     fpjax = str(Path(sys.executable).parent / "fpjax")
     out = Path(args.out or tempfile.mkdtemp(prefix="fpjax-parts-"))
     out.mkdir(parents=True, exist_ok=True)
     failed = 0
     for name in args.parts.split(","):
-        stl = out / f"{name}.stl"
-        PARTS[name]().export(stl)
-        code, text, _ = run([fpjax, "toolpaths", str(stl), "-o", str(out / f"{name}.json")])
-        if code:
-            print(f"{name}: toolpaths failed: {text.strip().splitlines()[-1]}")
-            failed += 1
-            continue
+        if name in BUILT_IN:
+            part = name
+        else:
+            stl, part = out / f"{name}.stl", str(out / f"{name}.json")
+            PARTS[name]().export(stl)
+            code, text, _ = run([fpjax, "toolpaths", str(stl), "-o", part])
+            if code:
+                print(f"{name}: toolpaths failed: {text.strip().splitlines()[-1]}")
+                failed += 1
+                continue
         for n in (int(v) for v in args.airs.split(",")):
             alloc, plan = out / f"{name}.{n}.alloc.json", out / f"{name}.{n}.plan.json"
-            code, text, t_alloc = run(
-                [fpjax, "allocate", str(out / f"{name}.json"), "--airs", str(n), "-o", str(alloc)]
-            )
+            code, text, t_alloc = run([fpjax, "allocate", part, "--airs", str(n), "-o", str(alloc)])
             if code:
                 print(f"{name}, {n} AIRs: allocate failed: {text.strip().splitlines()[-1]}")
                 failed += 1

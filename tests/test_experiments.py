@@ -62,6 +62,7 @@ def test_quick_case_study_2_writes_both_stages_figures_and_report(quick_run):
     )
 
 
+@pytest.mark.xdist_group("curved_search")  # with the five seeds on the curved panel: one compiled search
 def test_quick_case_study_1_writes_both_stages_figures_and_report(tmp_path):
     out = tmp_path / "case_study_1-quick"
     code = case_study_1.main(dataclasses.replace(case_study_1.QUICK, out=str(out)))

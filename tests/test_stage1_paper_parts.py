@@ -13,7 +13,15 @@ from fpjax.config import Stage1Config, identical_airs
 from fpjax.surfaces import PAPER_PARTS
 
 
-@pytest.mark.parametrize("name", ["dome", "curved"])
+# Each on the worker of the quick case study that reads its compiled search back (run at the same time on
+# two workers, both would compile it).
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param("dome", marks=pytest.mark.xdist_group("patch_plan")),
+        pytest.param("curved", marks=pytest.mark.xdist_group("curved_search")),
+    ],
+)
 def test_five_seeds_reach_the_bound(name):
     paper = PAPER_PARTS[name]
     instance, _ = paper.build()

@@ -1,14 +1,14 @@
 """Several Stage 1 runs: vmapped in one program, one after another in one program (lax.map), and one
-after another with the one-run program (what `run_nsga2` does on a CPU), in the same run.
+after another with the one-run program (`run_nsga2` on a CPU), in the same run.
 
     python benchmarks/stage1_runs.py                       # the dome and the curved panel, 5 runs, 100 generations
     python benchmarks/stage1_runs.py --runs 3 --generations 200 --parts dome
 
-`run_nsga2` runs several seeds one after another on a CPU, each with the program a single run compiles,
-and vmapped elsewhere (`runs_sequential`). For each part (2 AIRs, population 200), every way is compiled,
-then timed in alternating rounds (this machine's speed drifts); prints each way's seconds, the ratios to
-the vmapped program per round, and whether all give the same final populations and objectives, bit for
-bit.
+`run_nsga2` (timed itself) runs several seeds one after another on a CPU, each with the program a
+single run compiles, and vmapped elsewhere (`runs_sequential`). For each part (2 AIRs, population 200),
+every way is compiled, then timed in alternating rounds (this machine's speed drifts); prints each way's
+seconds, the ratios to the vmapped program per round, and whether all give the same final populations
+and objectives, bit for bit.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import jax.numpy as jnp  # noqa: E402
 
 import fpjax.allocation  # noqa: E402, F401
 from fpjax.allocation.problem import build_problem  # noqa: E402
-from fpjax.allocation.run import _chunk, _init  # noqa: E402
+from fpjax.allocation.run import _chunk, _init, run_nsga2  # noqa: E402
 from fpjax.config import Stage1Config, identical_airs  # noqa: E402
 from fpjax.surfaces import PAPER_PARTS  # noqa: E402
 
@@ -47,20 +47,21 @@ def _chunk_map(state, problem, total, config):
     return jax.lax.map(one, state)
 
 
-WAYS = ("vmapped", "lax.map", "one-run program")
+WAYS = ("vmapped", "lax.map", "run_nsga2")  # run_nsga2: on a CPU in turn, each with the one-run program
 
 
-def search(problem, keys, config: Stage1Config, way: str):
-    """(final state, seconds) of `config.generations` generations of every run (compiled already)."""
+def search(problem, runs: int, config: Stage1Config, way: str):
+    """(final state, seconds) of `config.generations` generations of runs 0 .. runs - 1 (compiled already)."""
+    t0 = time.perf_counter()
+    if way == "run_nsga2":
+        state, _, _ = run_nsga2(problem, config, tuple(range(runs)))
+        return state, time.perf_counter() - t0
     static = config.compiled()
     init, chunk = (_init_map, _chunk_map) if way == "lax.map" else (_init, _chunk)
-    groups = [keys[i : i + 1] for i in range(len(keys))] if way == "one-run program" else [keys]
-    t0 = time.perf_counter()
-    states = [init(problem, k, static) for k in groups]
+    state = init(problem, jnp.stack([jax.random.key(s) for s in range(runs)]), static)
     total = jnp.int32(config.generations)
     for _ in range(-(-config.generations // config.chunk)):
-        states = [chunk(s, problem, total, static)[0] for s in states]
-    state = jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
+        state, _ = chunk(state, problem, total, static)
     state = jax.block_until_ready(state)
     return state, time.perf_counter() - t0
 
@@ -85,12 +86,11 @@ def main() -> int:
         instance, _ = paper.build()
         problem = build_problem(instance, identical_airs(2, transition_time=paper.transition_time))
         config = Stage1Config(generations=args.generations)
-        keys = jnp.stack([jax.random.key(s) for s in range(args.runs)])
         warm = dataclasses.replace(config, generations=config.chunk)
         for way in WAYS:  # compile each
-            search(problem, keys, warm, way)
+            search(problem, args.runs, warm, way)
         for r in range(args.rounds):
-            (ref, t_ref), *others = (search(problem, keys, config, way) for way in WAYS)
+            (ref, t_ref), *others = (search(problem, args.runs, config, way) for way in WAYS)
             times = ", ".join(f"{way} {t:.2f} s ({t_ref / t:.2f}x)" for way, (_, t) in zip(WAYS[1:], others))
             print(f"  {name}, {args.generations} generations, round {r + 1}: vmapped {t_ref:.2f} s, {times}")
             same &= all(np.array_equal(x, y) for other, _ in others for x, y in zip(plain(ref), plain(other)))

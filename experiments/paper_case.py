@@ -49,8 +49,8 @@ class CaseConfig:
     seed: int = 0
     plan_steps: int | None = None  # None: the whole plan; N: only its first N steps (quick runs)
     # Compile Stage 2's kernels in a thread beside Stage 1. Off: on 2 cores the thread slows Stage 1 and
-    # compiles kernels the plan never calls (the serial search's), and case study 2 took longer with it,
-    # its plan the same (benchmarks/case_warm_up.py); it may pay where cores are idle.
+    # compiles kernels the plan never calls (the serial search's; benchmarks/case_warm_up.py); it may pay
+    # where cores are idle.
     warm_up: bool = False
     mode: str = "default"  # the preset that made it, for the report's command line
     out: str | None = None

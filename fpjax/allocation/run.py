@@ -42,13 +42,13 @@ def _operators(problem: AllocationProblem, config: Stage1Config) -> nsga2.Operat
     )
 
 
-@partial(jax.jit, static_argnames="config")
-def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config):
+@partial(jax.jit, static_argnames=("config",))
+def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config) -> nsga2.NSGA2State:
     ops = _operators(problem, config)
     return jax.vmap(lambda k: nsga2.init_state(k, ops, config.population))(keys)
 
 
-@partial(jax.jit, static_argnames="config")
+@partial(jax.jit, static_argnames=("config",))
 def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config):
     ops = _operators(problem, config)
     run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.record_capacity)  # noqa: E731

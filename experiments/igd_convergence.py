@@ -47,16 +47,17 @@ class Config:
 
 
 DEFAULT = Config()
-# quick: reference and measured runs share one compiled search (same population and number of runs)
+# quick: reference and measured runs share one compiled search, the one `fpjax allocate dome --airs 2`
+# compiles (the default population; the recorded fronts are not compiled in)
 QUICK = dataclasses.replace(
     DEFAULT,
     parts=("dome",),
     reference_runs=2,
-    reference_population=40,
+    reference_population=200,
     reference_generations=60,
     runs=2,
-    population=40,
-    generations=15,
+    population=200,
+    generations=40,  # two chunks; the seeded first generation is already near PF*
     mode="quick",
 )
 # full: the paper's scale (30 runs; PF* from 30 runs of population 10,000 and 10,000 generations), for a GPU

@@ -81,9 +81,16 @@ class Stage1Config:
     choose: str = "ideal"  # "ideal" or "within:X" (best min_distance within X % of the best makespan)
 
     def compiled(self) -> Stage1Config:
-        """Only what the compiled functions depend on: runs differing in seed, budget or choice rule
-        share one compilation."""
-        return dataclasses.replace(self, seed=0, generations=0, choose="ideal", record_fronts=False)
+        """Only what the compiled functions depend on: runs differing in seed, budget, choice rule or
+        what they record share one compilation."""
+        return dataclasses.replace(
+            self,
+            seed=0,
+            generations=0,
+            choose="ideal",
+            record_fronts=False,
+            record_capacity=Stage1Config.record_capacity,
+        )
 
     def __post_init__(self):
         unknown = [o for o in self.objectives if o not in OBJECTIVES]

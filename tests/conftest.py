@@ -60,6 +60,28 @@ def patch_plan(dome_part):
     return part, planner, airs, result, plan_data(result, planner, airs, "dome-patch", None, "patch.alloc.json#0")
 
 
+@pytest.fixture(scope="session")
+def ur_patch_plan(dome_part):
+    """The same patch and AIRs as `patch_plan` with the UR-like arm of tests/robots (an offset wrist: every
+    seed and reach test numerical, tool-paths checked by `solve_path`). Returns (part, planner, airs,
+    result, plan)."""
+    from pathlib import Path
+
+    from fpjax.config import identical_airs
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.parts import Part
+    from fpjax.planning.planner import Planner, plan_data
+    from tests.instances import PATCH_SEQUENCES, patch_instance
+
+    inst = patch_instance(dome_part)
+    part = Part(inst, dome_part[1], None)
+    planner = Planner(inst, part.mesh, load_robot(str(Path(__file__).parent / "robots" / "ur-like.urdf")))
+    first, second = identical_airs(2, transition_time=19.72)
+    airs = (first, dataclasses.replace(second, transition_time=20.12))
+    result = planner.plan(airs, PATCH_SEQUENCES)
+    return part, planner, airs, result, plan_data(result, planner, airs, "dome-patch", None, "ur.alloc.json#0")
+
+
 FIXED_BASES = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]
 
 

@@ -119,6 +119,14 @@ def test_recorded_fronts(panel):
     # The last generation's record is the final population's front: its best makespan is the result's.
     best = min(s.objectives["makespan"] for s in result.solutions)
     assert result.history[-1][result.history_mask[-1]][:, 0].min() == pytest.approx(best, rel=1e-5)
+    # The capacity is applied to the compiled search's whole-population records: a smaller one compiles
+    # nothing and keeps their first rows, the front's least crowded members first.
+    with CompileTimer() as compiling:
+        fewer = allocate(panel, identical_airs(2, transition_time=10.0), dataclasses.replace(config, record_capacity=5))
+    assert compiling.compiles == 0
+    assert fewer.history.shape == (30, 5, 3)
+    np.testing.assert_array_equal(fewer.history, result.history[:, :5])
+    np.testing.assert_array_equal(fewer.history_mask, result.history_mask[:, :5])
 
 
 @pytest.mark.xdist_group("panel_small")  # SMALL's search on the panel: compiled once, on one worker

@@ -3,7 +3,6 @@
 the closed form does not fit them) against forward kinematics, their reach bounds against poses forward
 kinematics reaches, and the dome patch planned with each, validated independently."""
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -179,24 +178,14 @@ def test_pruned_branches_lay_the_roller_and_are_distinct(arm):
     assert len(first) >= 2 and gaps[~np.eye(len(first), dtype=bool)].min() > 1e-4, name
 
 
-@pytest.mark.xdist_group("patch_plan")
-def test_the_patch_is_planned_completely_with_an_offset_wrist(dome_part):
+@pytest.mark.xdist_group("patch_plan")  # the UR-like patch plan (conftest.py) is shared with test_planner.py
+def test_the_patch_is_planned_completely_with_an_offset_wrist(ur_patch_plan):
     # The UR-like arm, every seed and reach test numerical: the whole patch, every constraint holding.
-    from fpjax.config import identical_airs
-    from fpjax.parts import Part
-    from fpjax.planning.planner import Planner, plan_data
     from fpjax.planning.validate import validate_plan
-    from tests.instances import PATCH_SEQUENCES, patch_instance
 
-    inst = patch_instance(dome_part)
-    part = Part(inst, dome_part[1], None)
-    robot = load_robot(str(ROBOTS / "ur-like.urdf"))
-    planner = Planner(inst, part.mesh, robot)
-    first, second = identical_airs(2, transition_time=19.72)
-    airs = (first, dataclasses.replace(second, transition_time=20.12))
-    result = planner.plan(airs, PATCH_SEQUENCES)
+    part, _, _, result, plan = ur_patch_plan
     assert result.failures == []
-    report = validate_plan(plan_data(result, planner, airs, "dome-patch", None, "ur.alloc.json#0"), part)
+    report = validate_plan(plan, part)
     assert report["feasible"], report["violations"][:5]
     assert report["worst"]["position_error"] <= 1e-4
 

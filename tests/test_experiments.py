@@ -151,6 +151,7 @@ def test_quick_case_study_3_makespan_falls_as_airs_are_added_and_stays_above_the
     assert not (out / ablations.FIXED_PLAN).exists()
 
 
+@pytest.mark.xdist_group("patch_plan")  # the dome's search of case study 2's quick run: compiled once
 def test_quick_igd_convergence_falls_from_the_first_generation_to_the_last(tmp_path):
     from fpjax.allocation.indicators import igd, nondominated
 

@@ -51,11 +51,12 @@ def test_same_seed_same_plan(planned):
     np.testing.assert_array_equal(again.bases, result.bases)
 
 
-def test_padded_path_solve_equals_the_unpadded_one(planned):
+def test_padded_path_solve_equals_the_unpadded_one(ur_patch_plan):
     # solve_path pads a tool-path to the instance's most waypoints (one compilation for all); the waypoints
     # it returns are the ones the step kernel gives solved one after another, each from the last (the
-    # scan's definition, without compiling an unpadded scan).
-    part, planner, airs, result = planned
+    # scan's definition, without compiling an unpadded scan). On the UR-like arm's plan of the patch: an
+    # arm the closed form does not fit, whose tool-paths are checked by solve_path (its kernels compiled).
+    part, planner, _, result, _ = ur_patch_plan
     s = planner.solver
     k = next(k for k in range(part.instance.n_paths) if part.instance.waypoint_mask[k].sum() < s.reach_count)
     w, nm, d = planner.path_arrays(k)

@@ -50,8 +50,10 @@ def _init(problem: AllocationProblem, keys: jax.Array, config: Stage1Config) -> 
 
 @partial(jax.jit, static_argnames=("config",))
 def _chunk(state: nsga2.NSGA2State, problem: AllocationProblem, total: jax.Array, config: Stage1Config):
+    # Every generation's whole population is recorded, ordered as `front_record` orders it; the host keeps
+    # the first record_capacity rows (the same rows), so the capacity is not compiled in.
     ops = _operators(problem, config)
-    run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.record_capacity)  # noqa: E731
+    run = lambda s: nsga2.run_chunk(s, ops, config.crossover_rate, config.chunk, total, config.population)  # noqa: E731
     return jax.vmap(run)(state)
 
 
@@ -152,8 +154,9 @@ def run_nsga2(
             states, fronts = zip(*(_chunk(s, problem, total, static) for s in states))
             n_new = min(config.chunk, config.generations - done)
             if config.record_fronts:
-                records.append(np.concatenate([np.asarray(front)[:, :n_new] for front, _ in fronts]))
-                masks.append(np.concatenate([np.asarray(mask)[:, :n_new] for _, mask in fronts]))
+                rows = config.record_capacity
+                records.append(np.concatenate([np.asarray(front)[:, :n_new, :rows] for front, _ in fronts]))
+                masks.append(np.concatenate([np.asarray(mask)[:, :n_new, :rows] for _, mask in fronts]))
             done += n_new
             if progress:
                 jax.block_until_ready(states)

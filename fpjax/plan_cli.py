@@ -53,6 +53,17 @@ def open_named_part(name: str, instance_file: str | None, beside: str, override:
         ) from None
 
 
+def unreached_reason(u: dict) -> str:
+    """A plan report's `unreached` entry's reason, in words."""
+    if u["reason"] == "out of reach":
+        return "out of reach of " + ("every base pose (proven)" if u["of"] == "every base" else "its base (proven)")
+    if u["reason"] == "blocked":
+        return "blocked by " + ", ".join(
+            f"AIR {b['air']} ({'laying' if b['laying'] else 'holding its pose'})" for b in u["by"]
+        )
+    return "no solution found (not proven out of reach)"
+
+
 def report_lines(report: dict, limit: int | None = 20) -> list[str]:
     w = report["worst"]
     lines = ["worst values (bound):"]
@@ -70,7 +81,10 @@ def report_lines(report: dict, limit: int | None = 20) -> list[str]:
         if limit and len(bad) > limit:
             lines.append(f"  ... and {len(bad) - limit} more (--all lists them)")
     for u in report.get("unreached", []):
-        lines.append(f"unreached: AIR {u['air']} tool-path {u['toolpath']} waypoint {u['waypoint']} (step {u['step']})")
+        lines.append(
+            f"unreached: AIR {u['air']} tool-path {u['toolpath']} waypoint {u['waypoint']} (step {u['step']})"
+            + (f": {unreached_reason(u)}" if "reason" in u else "")
+        )
     checked = report.get("checked", {})
     if checked.get("part_model") == "tow bands":
         lines.append(

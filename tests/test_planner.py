@@ -237,17 +237,97 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     out = tmp_path / "plan.json"
     assert main(["plan", alloc, "--quiet", "-o", str(out)]) == 1
     text = capsys.readouterr().out
-    assert "unreached: AIR 1 tool-path L2-P13 waypoint 0" in text
+    # Three metres up: out of reach of any base pose the mobile AIR may take, proven by its reach bound.
+    assert "unreached: AIR 1 tool-path L2-P13 waypoint 0 (step 10): out of reach of every base pose (proven)" in text
     assert "NOT feasible" in text
     plan = json.loads(out.read_text())
     assert plan["format"] == "fpjax-plan/2" and plan["report"]["feasible"] is False
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
+    assert {(u["reason"], u["of"]) for u in plan["report"]["unreached"]} == {("out of reach", "every base")}
     names = {v["constraint"] for v in plan["report"]["violations"] if v.get("waypoint", "").startswith("L2-P13/")}
     assert "position_error" in names
     assert all(not v.get("waypoint", "").startswith("L1-") for v in plan["report"]["violations"])
     # the written plan validates the same way on its own
     assert main(["validate", str(out)]) == 1
     assert "position_error" in capsys.readouterr().out
+
+
+def test_an_unreached_waypoint_says_why(planned):
+    # A waypoint AIR 0 lays in the patch plan, with AIR 1's spheres on AIR 0's own planned pose there
+    # (holding): blocked by AIR 1, at a first waypoint (a base placed anew) and at a later one (the base
+    # pinned). AIR 1 3 m to the side is in nobody's way. The tool-path lifted 3 m: out of reach of
+    # every base pose (mobile) and of its base (fixed), by the arm's reach bound.
+    from fpjax.planning.base import BasePlacer
+
+    _, planner, _, result = planned
+    s, z = planner.solver, result.base_z[0]
+    placer = BasePlacer(s, 0, planner.checker, planner.config.placement)
+
+    def pose(t):
+        return np.concatenate([result.bases[t, 0], result.joints[t, 0], [0.0]])
+
+    def why(t, mobile=True, lift=0.0, aside=0.0):
+        k, m = result.waypoint_of[t][0]
+        w, nm, d = planner.path_arrays(k)
+        mine, on_it = (np.asarray(s.centers(jnp.asarray(pose(u)), z)) for u in (t - 1, t))
+        centers = np.stack([mine, on_it + np.array([aside, 0.0, 0.0])])
+        lifted = w + np.array([0.0, 0.0, lift])
+        return planner.why_unreached(placer, 0, m, pose(t - 1), z, mobile, centers, {0}, None, lifted, nm, d)
+
+    later = next(t for t, row in enumerate(result.waypoint_of) if t and row[0] is not None and row[0][1] > 0)
+    first = next(t for t, row in enumerate(result.waypoint_of) if t and row[0] is not None and row[0][1] == 0)
+    blocked = {"reason": "blocked", "by": [{"air": 1, "laying": False}]}
+    assert why(later) == blocked
+    assert why(first) == blocked
+    assert why(later, aside=3.0) == {"reason": "no solution found"}
+    assert why(later, lift=3.0) == {"reason": "out of reach", "of": "every base"}
+    assert why(later, lift=3.0, mobile=False) == {"reason": "out of reach", "of": "its base"}
+
+
+def test_an_air_holding_its_pose_in_the_way_lays_its_last_tool_path_again_clear_of_it(planned):
+    # In the patch plan, a step where AIR 0 lays and AIR 1 holds the last pose of a tool-path it has laid.
+    # AIR 0 asks for the spheres of AIR 1's pose at that tool-path's first waypoint (that pose taken as AIR
+    # 0's): AIR 1's last pose, on the same base, is in their way. Its tool-path is laid again from another
+    # base: its last pose, held to that step, clears them, every pose of it clears AIR 0 where AIR 0 stood
+    # at its step, and the validator (numpy kinematics, the part's mesh) passes the new chain.
+    from fpjax.planning.problem import CLEARANCE_MARGIN
+    from tests.instances import validate_chain
+
+    part, planner, _, result = planned
+    s, radii, z = planner.solver, planner.robot.spheres.radii, result.base_z
+    rows = result.waypoint_of
+
+    def finished(row):  # AIR 1 lays the last waypoint of a tool-path
+        return row[1] is not None and row[1][1] == len(planner.path_arrays(row[1][0])[0]) - 1
+
+    def pose(t, a):
+        return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
+
+    def gap(xa, za, xb, zb):
+        ca, cb = (np.asarray(s.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
+        return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
+
+    step = next(
+        t for t in range(1, len(rows)) if rows[t][0] is not None and rows[t][1] is None and finished(rows[t - 1])
+    )
+    k = rows[step - 1][1][0]
+    laid = [t for t in range(step) if rows[t][1] is not None and rows[t][1][0] == k]
+    asked = pose(laid[0], 1)
+    assert gap(pose(step - 1, 1), z[1], asked, z[0]) < 0.0  # the pose AIR 1 holds is in the way
+    centers = np.stack([np.asarray(s.centers(jnp.asarray(pose(step - 1, a)), z[a])) for a in (0, 1)])
+    room = planner._make_room(1, 0, asked, step, rows[:step], result.bases, result.joints, centers, z, True)
+    assert room is not None
+    steps, poses = room
+    # from the tool-path's first waypoint, or from step 0 if it is AIR 1's first (held before it)
+    before = any(rows[t][1] is not None for t in range(laid[0]))
+    assert steps == range(laid[0] if before else 0, step) and poses.shape == (len(steps), 10)
+    assert np.ptp(poses[:, :3], axis=0).max() == 0.0 and not np.allclose(poses[-1, :2], result.bases[laid[0], 1, :2])
+    assert gap(poses[-1], z[1], asked, z[0]) >= CLEARANCE_MARGIN - 1e-6  # clear of what AIR 0 asks for, by the margin
+    for t, x in zip(steps, poses):
+        assert gap(x, z[1], pose(t, 0), z[0]) >= CLEARANCE_MARGIN - 1e-6, t
+    chain = np.array([poses[t - steps.start, 3:9] for t in laid])
+    report = validate_chain(part, planner, poses[0, :3], chain, k)
+    assert report.feasible, report.violations[:3]
 
 
 def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsys):

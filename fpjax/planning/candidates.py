@@ -6,7 +6,8 @@ For every candidate base pose of a batch, and every waypoint of the tool-path at
    branches, kinematics/ik.py) at `PathCheckConfig.pitches` pitches of the approach and one or three
    compactions (the roller pressed to mid-range, or also to near either bound: `DEFORMATIONS`), for the
    `branches` solution families that stay farthest inside the joint limits along the whole tool-path;
-2. each pose's constraint rows (`StepProblem.pose_rows`: the roller, self pairs, the other AIRs as they stand,
+2. each pose's constraint rows (`StepProblem.pose_rows`: the roller, self pairs, the other AIRs as they stand
+   or, given per waypoint, where they stand at its step,
    the part, the floor, obstacles; the position and orientation rows; the joint limits) and the base's
    fixture row;
 3. a dynamic programme over the waypoints: among the chains of feasible poses whose joints change by at
@@ -79,7 +80,8 @@ def _to_base(frames, base, base_z):
 
 
 def _params(p: StepParams, m, waypoints, normals, directions, q_prev):
-    return p._replace(waypoint=waypoints[m], normal=normals[m], direction=directions[m], q_prev=q_prev)
+    others = p.others[m] if p.others.ndim == 3 else p.others  # [M, O, 3]: where the others stand at each waypoint
+    return p._replace(waypoint=waypoints[m], normal=normals[m], direction=directions[m], q_prev=q_prev, others=others)
 
 
 def roller_joints(arm, frames, pitches, branches: int) -> jax.Array:
@@ -219,6 +221,8 @@ class PathChecker:
             axis=1,
         )  # [M, D, 3, 3]
         arrays = [jnp.asarray(np.asarray(a, np.float64)[rows]) for a in (frames, waypoints, normals, directions)]
+        if np.ndim(params.others) == 3:  # the others per waypoint, padded as the waypoints are
+            params = params._replace(others=jnp.asarray(np.asarray(params.others, np.float64)[rows]))
         return (jnp.asarray(q_prev, jnp.float64), *arrays, jnp.int32(m), params)
 
     def __call__(
@@ -233,8 +237,9 @@ class PathChecker:
     ) -> PathCheck:
         """Candidate bases [C, 3] for the tool-path (waypoints, normals, directions [M, 3]), the arm at joints
         q_prev [6] before it, base_top's height and the other AIRs as `params` has them (its waypoint, joint
-        and base fields are ignored), the roller at 1 or 3 compactions (`DEFORMATIONS`; 3 triples the
-        work): PathCheck with C rows and M waypoints."""
+        and base fields are ignored; `others` [O, 3] for every waypoint, or [M, O, 3] a set per waypoint),
+        the roller at 1 or 3 compactions (`DEFORMATIONS`; 3 triples the work): PathCheck with C rows and M
+        waypoints."""
         bases = np.asarray(bases, np.float64).reshape(-1, N_BASE)
         c, m = len(bases), len(waypoints)
         padded = np.concatenate([bases, np.repeat(bases[:1], self.bucket(c) - c, axis=0)])

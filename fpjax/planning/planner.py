@@ -7,8 +7,14 @@ the pose of that tool-path's first waypoint (placed up front, AIR by AIR).
 At a first waypoint `BasePlacer` picks the base and plans the whole tool-path from it; at the later
 waypoints that plan is kept when it is still clear of the other AIRs as they stand at the step, and
 re-solved (warm-started from it, then from the previous pose and the reaching guesses) when not.
-A waypoint no start reaches is recorded as a failure (the best pose found is kept, the validator names
-its violations), and planning goes on.
+When no start reaches a waypoint, the step is solved again with the other AIRs away (`why_unreached`). If
+a pose is found there and the one AIR in its way holds the last pose of a tool-path it has laid to its
+end, that tool-path is laid again (`_make_room`: the batched check from its base and a ring of others,
+each waypoint against the other AIRs where they stood at its step and the last one against the pose the
+blocked AIR needs) and kept when it and the pose it then holds clear every other AIR at every step; the
+blocked AIR then takes its pose. Otherwise the waypoint is recorded as a failure, with why: out of
+reach (proven), blocked by the AIRs named, or no solution found; the best pose found is kept, the
+validator names its violations, and planning goes on.
 """
 
 from __future__ import annotations
@@ -22,12 +28,13 @@ import numpy as np
 
 from fpjax.config import AIRSpec
 from fpjax.instance import Instance
+from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
-from fpjax.planning.base import BasePlacer, arm_guesses, base_guess
+from fpjax.planning.base import BasePlacer, arm_guesses, base_guess, complete_chains, ring_guesses
 from fpjax.planning.candidates import PathChecker
 from fpjax.planning.config import PlannerConfig
-from fpjax.planning.problem import N_BASE, N_JOINTS, StepProblem, jit_with_fields
+from fpjax.planning.problem import CLEARANCE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
 from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FAR, FEASIBLE, StepSolver, feasible
@@ -41,10 +48,12 @@ class PlanResult:
     joints: np.ndarray  # [T, n, 6]
     waypoint_of: list[list[tuple[int, int] | None]]  # [T][n]: (tool-path, m) of active AIRs
     base_z: np.ndarray  # [n]
-    failures: list[dict] = field(default_factory=list)  # unreached waypoints: step, air, toolpath, waypoint
+    # unreached waypoints: step, air, toolpath, waypoint, and why (`Planner.why_unreached`)
+    failures: list[dict] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps (placing: the first waypoints'), total
     placements: int = 0  # tool-paths whose base was placed (first waypoints)
     placed_by: dict[str, int] = field(default_factory=dict)  # placements by how they were found (base.Placement.how)
+    made_room: int = 0  # blocked waypoints laid once the AIR holding its pose in the way moved (`_make_room`)
 
     @property
     def base_moves(self) -> int:
@@ -172,6 +181,7 @@ class Planner:
         inst, robot, s = self.instance, self.robot, self.solver
         placement = self.config.placement
         placer = BasePlacer(s, seed, self.checker, placement)
+        alone = BasePlacer(s, seed, self.checker, placement)  # for failures only: `placer`'s state stays
         tl = build_timeline(inst, airs, sequences)
         n = len(airs)
         base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
@@ -222,7 +232,7 @@ class Planner:
         T = len(tl.times) if max_steps is None else min(max_steps, len(tl.times))
         bases, joints = np.zeros((T, n, 3)), np.zeros((T, n, N_JOINTS))
         waypoint_of = []
-        done_paths, placements, placing = 0, 0, 0.0
+        done_paths, placements, placing, made_room = 0, 0, 0.0, 0
         for step, visits in enumerate(tl.visits[:T]):
             row = [None] * n
             for v in visits:
@@ -240,7 +250,27 @@ class Planner:
                 else:
                     xi, ok = self._follow(i, k, m, x[i], path_plan.get(i), base_z[i], others(i), w, nm, d)
                 if not ok:
-                    failures.append({"step": step, "air": i, "toolpath": inst.ids[k], "waypoint": m})
+                    laying = {u.air for u in visits}
+                    mobile, planned = airs[i].mobile, path_plan.get(i)
+                    why, pose, path = self._diagnose(
+                        alone, i, m, x[i], base_z[i], mobile, centers, laying, planned, w, nm, d
+                    )
+                    held = why["reason"] == "blocked" and [b["air"] for b in why["by"] if not b["laying"]]
+                    if held and len(held) == len(why["by"]) == 1:
+                        j = held[0]
+                        room = self._make_room(
+                            j, i, pose, step, waypoint_of, bases, joints, centers, base_z, airs[j].mobile
+                        )
+                        if room is not None:
+                            steps, poses = room
+                            bases[steps, j], joints[steps, j] = poses[:, :N_BASE], poses[:, N_BASE : N_BASE + N_JOINTS]
+                            set_pose(j, poses[-1])
+                            xi, ok = pose, True
+                            made_room += 1
+                            if path is not None:
+                                path_plan[i] = path
+                if not ok:
+                    failures.append({"step": step, "air": i, "toolpath": inst.ids[k], "waypoint": m, **why})
                 set_pose(i, xi)
                 row[i] = (k, m)
             bases[step], joints[step] = x[:, :N_BASE], x[:, N_BASE : N_BASE + N_JOINTS]
@@ -250,7 +280,119 @@ class Planner:
         bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
         t_end = time.perf_counter()
         seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "placing": placing, "total": t_end - t0}
-        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by)
+        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by, made_room)
+
+    def why_unreached(self, placer, i, m, x_prev, base_z, mobile, centers, laying, planned, w, nm, d) -> dict:
+        """Why AIR i found no pose for waypoint m of a tool-path (waypoints, normals, laying directions
+        w, nm, d [M, 3]) at a step: x_prev [10] its pose before the step, centers [n, S, 3] every AIR's
+        spheres as the step saw them, `laying` the AIRs active at the step, `planned` [M, 10] its plan of the
+        tool-path or None; `placer` a BasePlacer whose state may change. Returns one of
+        - {"reason": "out of reach", "of": "every base"}: a mobile AIR's waypoint whose wrist arc lies wholly
+          above or below the arm's stretch from any base pose (`beyond_every_base`): proven;
+        - {"reason": "out of reach", "of": "its base"}: beyond the arm's stretch from the base the AIR lays
+          the tool-path from (a fixed base, or a mobile one's base placed at the first waypoint): proven;
+        - {"reason": "blocked", "by": [{"air": j, "laying": bool}]}: with every other AIR away (their
+          spheres parked far off) a pose is found (at a first waypoint: a base that lays the whole
+          tool-path), and the AIRs j come within the solver's clearance margin of it, laying at the step
+          or holding their pose;
+        - {"reason": "no solution found"}: neither; not proven out of reach."""
+        return self._diagnose(placer, i, m, x_prev, base_z, mobile, centers, laying, planned, w, nm, d)[0]
+
+    def _diagnose(self, placer, i, m, x_prev, base_z, mobile, centers, laying, planned, w, nm, d):
+        """`why_unreached`'s answer, the pose [10] found with the other AIRs away (None if none) and, at a first
+        waypoint, that placement's plan of the tool-path [M, 10] (else None)."""
+        problem = self.problem
+        frames = problem.reach_targets(w[m : m + 1], nm[m : m + 1], d[m : m + 1])
+        pitch = np.radians(problem.limits.pitch_deg)
+        if mobile and beyond_every_base(problem.arm, base_z, frames, pitch):
+            return {"reason": "out of reach", "of": "every base"}, None, None
+        placing = m == 0 and mobile  # x_prev's base is the last tool-path's, not this one's
+        if not placing and not within_reach(problem.arm, x_prev[:N_BASE], base_z, frames, pitch):
+            return {"reason": "out of reach", "of": "its base"}, None, None
+        n = len(centers)
+        if n == 1:
+            return {"reason": "no solution found"}, None, None
+        far = np.full(((n - 1) * centers.shape[1], 3), FAR)
+        if m == 0:
+            got = placer.place(x_prev[:N_BASE], x_prev[N_BASE : N_BASE + N_JOINTS], base_z, mobile, far, w, nm, d)
+            ok, path = got.found, (np.asarray(got.path.x) if got.found else None)
+            pose = path[0] if ok else None
+        else:
+            (pose, ok), path = self._follow(i, None, m, x_prev, planned, base_z, far, w, nm, d), None
+        if not ok:
+            return {"reason": "no solution found"}, None, None
+        mine = np.asarray(self.solver.centers(jnp.asarray(pose), base_z))
+        radii = self.robot.spheres.radii
+        by = []
+        for j in range(n):
+            gap = np.linalg.norm(mine[:, None] - centers[j][None], axis=-1) - radii[:, None] - radii[None, :]
+            if j != i and gap.min() < CLEARANCE_MARGIN:
+                by.append({"air": j, "laying": j in laying})
+        return ({"reason": "blocked", "by": by}, pose, path) if by else ({"reason": "no solution found"}, pose, path)
+
+    def _make_room(self, j, i, pose_i, step, waypoint_of, bases, joints, centers, base_z, mobile):
+        """AIR j holds its pose and blocks AIR i's pose_i [10] at `step`: j's last tool-path (laid to its end)
+        is checked again from its base and, mobile, a ring of others (the batched check, every other AIR's
+        spheres where they stood at each waypoint's step, i's at pose_i at the last one), and a chain is kept
+        when every pose of it is clear of every other AIR at its own step, and its last pose, which j then
+        holds, is clear of them at every later step (i at pose_i at `step`; the others as `centers`
+        [n, S, 3] has them). Bases nearest j's come first. bases, joints [T, n, ...]: the plan so far.
+        Returns (the steps from j's first waypoint of that tool-path, or from 0 when it is j's first, to
+        `step`; j's pose at each [., 10]) or None."""
+        s, radii, n = self.solver, self.robot.spheres.radii, len(centers)
+        e = next((t for t in range(step - 1, -1, -1) if waypoint_of[t][j] is not None), None)
+        if self.checker is None or e is None:
+            return None
+        k = waypoint_of[e][j][0]
+        w, nm, d = self.path_arrays(k)
+        laid = [t for t in range(e + 1) if waypoint_of[t][j] is not None and waypoint_of[t][j][0] == k]
+        if len(laid) != len(w) or not laid[0]:  # between two waypoints, or from the first step on
+            return None
+        seen = {}
+
+        def spheres(xa, a):
+            key = (a, np.asarray(xa).tobytes())
+            if key not in seen:
+                seen[key] = np.asarray(s.centers(jnp.asarray(xa), base_z[a]))
+            return seen[key]
+
+        def pose_at(t, a):
+            return np.concatenate([bases[t, a], joints[t, a], [0.0]])
+
+        mine = spheres(pose_i, i)
+
+        def around(t, last):  # the other AIRs' spheres at step t; at the last waypoint i's are pose_i's
+            return np.concatenate([mine if a == i and last else spheres(pose_at(t, a), a) for a in range(n) if a != j])
+
+        per_waypoint = np.stack([around(t, t == e) for t in laid])
+        base, q_before = bases[e, j], joints[laid[0] - 1, j]
+        params = s.params(w[0], nm[0], d[0], q_before, base, base_z[j], per_waypoint[0])
+        params = params._replace(others=jnp.asarray(per_waypoint))
+        candidates = [base]
+        if mobile:  # its base, then a ring of others around the tool-path
+            ws = self.scene.workspace
+            ring = ring_guesses(
+                self.problem.scene.part_points[:, :2].mean(axis=0), w.mean(axis=0), self.config.placement
+            )
+            candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in ring]
+        got = self.checker(np.array(candidates), q_before, w, nm, d, params, compactions=3)
+
+        def clear(xj, c):
+            gap = np.linalg.norm(spheres(xj, j)[:, None] - c[None], axis=-1) - radii[:, None] - radii[None, :]
+            return gap.min() >= CLEARANCE_MARGIN - FEASIBLE
+
+        # Before its first tool-path an AIR holds that tool-path's first pose: then the new one from step 0.
+        steps = range(laid[0] if any(row[j] is not None for row in waypoint_of[: laid[0]]) else 0, step)
+        done = complete_chains(got)
+        for c in sorted(np.flatnonzero(done), key=lambda c: np.linalg.norm(candidates[c][:2] - base[:2])):
+            chain = np.asarray(got.x[c])
+            # j's pose at each step: the chain's pose at the last waypoint it has laid by then
+            at = [chain[max(sum(1 for u in laid if u <= t) - 1, 0)] for t in steps]
+            if all(
+                clear(xj, spheres(pose_at(t, a), a)) for t, xj in zip(steps, at) for a in range(n) if a != j
+            ) and all(clear(chain[-1], mine if a == i else centers[a]) for a in range(n) if a != j):
+                return steps, np.array(at)
+        return None
 
     def _follow(self, i, k, m, x_prev, planned, base_z, others, w, nm, d):
         """Waypoint m > 0 of tool-path k, the base pinned: the tool-path's plan if it is still clear, else a

@@ -31,6 +31,7 @@ from fpjax.instance import Instance
 from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
+from fpjax.kinematics.spheres import cross_clearances
 from fpjax.planning.base import BasePlacer, arm_guesses, base_guess, complete_chains, ring_guesses
 from fpjax.planning.candidates import PathChecker
 from fpjax.planning.config import PlannerConfig
@@ -53,7 +54,6 @@ class PlanResult:
     seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps (placing: the first waypoints'), total
     placements: int = 0  # tool-paths whose base was placed (first waypoints)
     placed_by: dict[str, int] = field(default_factory=dict)  # placements by how they were found (base.Placement.how)
-    made_room: int = 0  # blocked waypoints laid once the AIR holding its pose in the way moved (`_make_room`)
 
     @property
     def base_moves(self) -> int:
@@ -232,7 +232,7 @@ class Planner:
         T = len(tl.times) if max_steps is None else min(max_steps, len(tl.times))
         bases, joints = np.zeros((T, n, 3)), np.zeros((T, n, N_JOINTS))
         waypoint_of = []
-        done_paths, placements, placing, made_room = 0, 0, 0.0, 0
+        done_paths, placements, placing = 0, 0, 0.0
         for step, visits in enumerate(tl.visits[:T]):
             row = [None] * n
             for v in visits:
@@ -266,7 +266,6 @@ class Planner:
                             bases[steps, j], joints[steps, j] = poses[:, :N_BASE], poses[:, N_BASE : N_BASE + N_JOINTS]
                             set_pose(j, poses[-1])
                             xi, ok = pose, True
-                            made_room += 1
                             if path is not None:
                                 path_plan[i] = path
                 if not ok:
@@ -280,7 +279,7 @@ class Planner:
         bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
         t_end = time.perf_counter()
         seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "placing": placing, "total": t_end - t0}
-        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by, made_room)
+        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by)
 
     def why_unreached(self, placer, i, m, x_prev, base_z, mobile, centers, laying, planned, w, nm, d) -> dict:
         """Why AIR i found no pose for waypoint m of a tool-path (waypoints, normals, laying directions
@@ -322,12 +321,11 @@ class Planner:
         if not ok:
             return {"reason": "no solution found"}, None, None
         mine = np.asarray(self.solver.centers(jnp.asarray(pose), base_z))
-        radii = self.robot.spheres.radii
-        by = []
-        for j in range(n):
-            gap = np.linalg.norm(mine[:, None] - centers[j][None], axis=-1) - radii[:, None] - radii[None, :]
-            if j != i and gap.min() < CLEARANCE_MARGIN:
-                by.append({"air": j, "laying": j in laying})
+        by = [
+            {"air": j, "laying": j in laying}
+            for j in range(n)
+            if j != i and self._gap(mine, centers[j]) < CLEARANCE_MARGIN
+        ]
         return ({"reason": "blocked", "by": by}, pose, path) if by else ({"reason": "no solution found"}, pose, path)
 
     def _make_room(self, j, i, pose_i, step, waypoint_of, bases, joints, centers, base_z, mobile):
@@ -339,7 +337,7 @@ class Planner:
         [n, S, 3] has them). Bases nearest j's come first. bases, joints [T, n, ...]: the plan so far.
         Returns (the steps from j's first waypoint of that tool-path, or from 0 when it is j's first, to
         `step`; j's pose at each [., 10]) or None."""
-        s, radii, n = self.solver, self.robot.spheres.radii, len(centers)
+        s, n = self.solver, len(centers)
         e = next((t for t in range(step - 1, -1, -1) if waypoint_of[t][j] is not None), None)
         if self.checker is None or e is None:
             return None
@@ -378,8 +376,7 @@ class Planner:
         got = self.checker(np.array(candidates), q_before, w, nm, d, params, compactions=3)
 
         def clear(xj, c):
-            gap = np.linalg.norm(spheres(xj, j)[:, None] - c[None], axis=-1) - radii[:, None] - radii[None, :]
-            return gap.min() >= CLEARANCE_MARGIN - FEASIBLE
+            return self._gap(spheres(xj, j), c) >= CLEARANCE_MARGIN - FEASIBLE
 
         # Before its first tool-path an AIR holds that tool-path's first pose: then the new one from step 0.
         steps = range(laid[0] if any(row[j] is not None for row in waypoint_of[: laid[0]]) else 0, step)
@@ -393,6 +390,11 @@ class Planner:
             ) and all(clear(chain[-1], mine if a == i else centers[a]) for a in range(n) if a != j):
                 return steps, np.array(at)
         return None
+
+    def _gap(self, a, b) -> float:
+        """m: the least clearance between two AIRs' spheres (centres a, b [S, 3])."""
+        radii = self.robot.spheres.radii
+        return float(jnp.min(cross_clearances(a, radii, b, radii)))
 
     def _follow(self, i, k, m, x_prev, planned, base_z, others, w, nm, d):
         """Waypoint m > 0 of tool-path k, the base pinned: the tool-path's plan if it is still clear, else a

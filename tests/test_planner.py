@@ -14,7 +14,7 @@ from fpjax.config import identical_airs
 from fpjax.instance_file import save_instance
 from fpjax.kinematics.robots import load_robot
 from fpjax.planning import problem as problem_module
-from fpjax.planning.planner import Planner, plan_data
+from fpjax.planning.planner import Planner, SoFar, plan_data, visit_steps
 from fpjax.planning.problem import N_BASE, N_JOINTS, problem_key
 from fpjax.planning.validate import validate_plan
 from tests.instances import PATCH_SEQUENCES, patch_instance
@@ -284,21 +284,31 @@ def test_an_unreached_waypoint_says_why(planned):
     assert why(later, lift=3.0, mobile=False) == {"reason": "out of reach", "of": "its base"}
 
 
-def test_an_air_holding_its_pose_in_the_way_lays_its_last_tool_path_again_clear_of_it(planned):
-    # In the patch plan, a step where AIR 0 lays and AIR 1 holds the last pose of a tool-path it has laid.
-    # AIR 0 asks for the spheres of AIR 1's pose at that tool-path's first waypoint (that pose taken as AIR
-    # 0's): AIR 1's last pose, on the same base, is in their way. Its tool-path is laid again from another
-    # base: its last pose, held to that step, clears them, every pose of it clears AIR 0 where AIR 0 stood
-    # at its step, and the validator (numpy kinematics, the part's mesh) passes the new chain.
+@pytest.mark.parametrize("laying", [False, True], ids=["holding its last pose", "between two waypoints"])
+def test_an_air_in_the_way_lays_its_tool_path_again_clear_of_it(planned, laying):
+    # In the patch plan, a step where AIR 0 lays and AIR 1 does not: it holds the last pose of a tool-path it
+    # has laid, or (laying) the pose of a waypoint of one it is laying, two or more in and before its
+    # last. AIR 0 asks for the spheres of AIR 1's pose at that tool-path's first waypoint (that pose taken
+    # as AIR 0's): AIR 1's pose, on the same base, is in their way. Its tool-path is laid again, every
+    # waypoint of it, from another base: its pose at the step clears them, every pose of it from that
+    # tool-path's start clears AIR 0 where AIR 0 stood at its step, and the validator (numpy kinematics,
+    # the part's mesh) passes the new chain.
     from fpjax.planning.problem import CLEARANCE_MARGIN
     from tests.instances import validate_chain
 
     part, planner, _, result = planned
     s, radii, z = planner.solver, planner.robot.spheres.radii, result.base_z
     rows = result.waypoint_of
+    steps_of, latest = visit_steps(result.timeline, 2)
 
-    def finished(row):  # AIR 1 lays the last waypoint of a tool-path
-        return row[1] is not None and row[1][1] == len(planner.path_arrays(row[1][0])[0]) - 1
+    def size(k):
+        return len(planner.path_arrays(k)[0])
+
+    def wanted(t):  # AIR 0 lays at t, AIR 1 holds a pose that suits the case
+        k, m = latest[1][t - 1]
+        if rows[t][0] is None or rows[t][1] is not None or k < 0:
+            return False
+        return 2 <= m < size(k) - 1 if laying else m == size(k) - 1
 
     def pose(t, a):
         return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
@@ -307,26 +317,29 @@ def test_an_air_holding_its_pose_in_the_way_lays_its_last_tool_path_again_clear_
         ca, cb = (np.asarray(s.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
         return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
 
-    step = next(
-        t for t in range(1, len(rows)) if rows[t][0] is not None and rows[t][1] is None and finished(rows[t - 1])
-    )
-    k = rows[step - 1][1][0]
-    laid = [t for t in range(step) if rows[t][1] is not None and rows[t][1][0] == k]
+    step = next(t for t in range(1, len(rows)) if wanted(t))
+    k, m1 = latest[1][step - 1]
+    laid = steps_of[1, k]
     asked = pose(laid[0], 1)
     assert gap(pose(step - 1, 1), z[1], asked, z[0]) < 0.0  # the pose AIR 1 holds is in the way
-    centers = np.stack([np.asarray(s.centers(jnp.asarray(pose(step - 1, a)), z[a])) for a in (0, 1)])
-    room = planner._make_room(1, 0, asked, step, rows[:step], result.bases, result.joints, centers, z, True)
+    x = np.stack([pose(step - 1, a) for a in (0, 1)])
+    centers = np.stack([np.asarray(s.centers(jnp.asarray(x[a]), z[a])) for a in (0, 1)])
+    k0, m0 = rows[step][0]  # AIR 0's waypoint at the step; the plans of both tool-paths, as they were laid
+    plans = {0: (k0, np.stack([pose(t, 0) for t in steps_of[0, k0]])), 1: (k, np.stack([pose(t, 1) for t in laid]))}
+    sf = SoFar(step, x, centers, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
+               result.timeline.sequences, z, (True, True))  # fmt: skip
+    room = planner._make_room(1, 0, asked, None, k0, m0, sf)
     assert room is not None
-    steps, poses = room
+    kj, chain, start, poses, now = room
     # from the tool-path's first waypoint, or from step 0 if it is AIR 1's first (held before it)
     before = any(rows[t][1] is not None for t in range(laid[0]))
-    assert steps == range(laid[0] if before else 0, step) and poses.shape == (len(steps), 10)
-    assert np.ptp(poses[:, :3], axis=0).max() == 0.0 and not np.allclose(poses[-1, :2], result.bases[laid[0], 1, :2])
-    assert gap(poses[-1], z[1], asked, z[0]) >= CLEARANCE_MARGIN - 1e-6  # clear of what AIR 0 asks for, by the margin
-    for t, x in zip(steps, poses):
-        assert gap(x, z[1], pose(t, 0), z[0]) >= CLEARANCE_MARGIN - 1e-6, t
-    chain = np.array([poses[t - steps.start, 3:9] for t in laid])
-    report = validate_chain(part, planner, poses[0, :3], chain, k)
+    assert kj == k and start == (laid[0] if before else 0) and poses.shape == (step - start, 10)
+    assert chain.shape == (size(k), 10) and np.array_equal(now, chain[m1]) and np.array_equal(poses[-1], chain[m1])
+    assert np.ptp(chain[:, :3], axis=0).max() == 0.0 and not np.allclose(chain[0, :2], result.bases[laid[0], 1, :2])
+    assert gap(now, z[1], asked, z[0]) >= CLEARANCE_MARGIN - 1e-6  # clear of what AIR 0 asks for, by the margin
+    for t, xj in zip(range(start, step), poses):
+        assert gap(xj, z[1], pose(t, 0), z[0]) >= CLEARANCE_MARGIN - 1e-6, t
+    report = validate_chain(part, planner, chain[0, :3], chain[:, 3:9], k)
     assert report.feasible, report.violations[:3]
 
 

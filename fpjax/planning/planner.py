@@ -8,13 +8,14 @@ At a first waypoint `BasePlacer` picks the base and plans the whole tool-path fr
 waypoints that plan is kept when it is still clear of the other AIRs as they stand at the step, and
 re-solved (warm-started from it, then from the previous pose and the reaching guesses) when not.
 When no start reaches a waypoint, the step is solved again with the other AIRs away (`why_unreached`). If
-a pose is found there and the one AIR in its way holds the last pose of a tool-path it has laid to its
-end, that tool-path is laid again (`_make_room`: the batched check from its base and a ring of others,
-each waypoint against the other AIRs where they stood at its step and the last one against the pose the
-blocked AIR needs) and kept when it and the pose it then holds clear every other AIR at every step; the
-blocked AIR then takes its pose. Otherwise the waypoint is recorded as a failure, with why: out of
-reach (proven), blocked by the AIRs named, or no solution found; the best pose found is kept, the
-validator names its violations, and planning goes on.
+a pose is found there and one AIR alone is in its way, laying or holding a pose, that AIR's present
+tool-path is laid again from its first waypoint (`_make_room`: the batched check from its base, bases
+around it and a ring around the tool-path, each waypoint against the other AIRs where they stand when it
+takes that pose and when it leaves it, the blocked AIR at the pose it needs) and kept when every pose it
+takes from that tool-path's start to the step clears every other AIR; its rows are rewritten, the blocked
+AIR takes its pose, and the later steps follow the new chain. Otherwise the waypoint is recorded as a
+failure, with why: out of reach (proven), blocked by the AIRs named, or no solution found; the best pose
+found is kept, the validator names its violations, and planning goes on.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 from fpjax.kinematics.spheres import cross_clearances
-from fpjax.planning.base import BasePlacer, arm_guesses, base_guess, complete_chains, ring_guesses
+from fpjax.planning.base import BasePlacer, arm_guesses, base_guess, complete_chains, local_bases, ring_guesses
 from fpjax.planning.candidates import PathChecker
 from fpjax.planning.config import PlannerConfig
 from fpjax.planning.problem import CLEARANCE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
@@ -40,6 +41,25 @@ from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FAR, FEASIBLE, StepSolver, feasible
 from fpjax.planning.timeline import Timeline, build_timeline
+
+
+@dataclass
+class SoFar:
+    """A plan as far as the step being solved, for `Planner._make_room`."""
+
+    step: int
+    x: np.ndarray  # [n, 10] every AIR's pose as the step sees it now
+    centers: np.ndarray  # [n, S, 3] m: their spheres
+    bases: np.ndarray  # [T, n, 3]: the plan's bases and joints, filled before `step`
+    joints: np.ndarray  # [T, n, 6]
+    visiting: set  # the AIRs with a waypoint at `step`
+    moved: set  # those of them that have taken it already
+    plans: dict  # AIR -> (tool-path, [M, 10]): its plan of its present tool-path
+    steps_of: dict  # (AIR, tool-path) -> [M] the step of each waypoint (`visit_steps`)
+    latest: list  # per AIR, [T] (tool-path, waypoint) of its latest visit at or before each step
+    sequences: tuple  # per AIR, its tool-paths in order
+    base_z: np.ndarray  # [n] m
+    mobile: tuple  # [n] bool
 
 
 @dataclass
@@ -87,6 +107,21 @@ def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, ins
 
 
 DEFAULT_CONFIG = PlannerConfig()
+
+
+def visit_steps(tl: Timeline, n: int):
+    """({(air, tool-path): [M] the step of each of its waypoints}, per AIR [T] (tool-path, waypoint) of its
+    latest visit at or before each step, (-1, 0) before its first)."""
+    steps_of: dict[tuple[int, int], list[int]] = {}
+    latest = [[(-1, 0)] * len(tl.visits) for _ in range(n)]
+    last = [(-1, 0)] * n
+    for t, visits in enumerate(tl.visits):
+        for v in visits:
+            steps_of.setdefault((v.air, v.path), []).append(t)
+            last[v.air] = (v.path, v.waypoint)
+        for j in range(n):
+            latest[j][t] = last[j]
+    return steps_of, latest
 
 
 def _reach(robot: Robot) -> float:
@@ -143,6 +178,7 @@ class Planner:
         s.solve_step(x0, lower, upper, params)
         self._violation(x0, params)
         s.centers(x0, base_z)
+        s.path_centers(np.repeat(np.asarray(x0)[None], len(w), axis=0), base_z)
         free_lower, free_upper = p.bounds(base, base_free=True)
         search = s.params(w[0], nm[0], d[0], q, base, base_z, others, w_joint=0.0, w_base=1.0, reach=(w, nm, d))
         placer.search(jax.random.key(seed), x0[:-1], free_lower, free_upper, search)
@@ -188,8 +224,10 @@ class Planner:
         x = np.zeros((n, N_BASE + N_JOINTS + 1))
         centers = np.full((n, robot.spheres.radii.shape[0], 3), 1e3)  # absent AIRs are far away
         path_plan: dict[int, np.ndarray] = {}  # air -> [M, 10] planned solutions of its present tool-path
+        plan_of: dict[int, int] = {}  # air -> the tool-path of path_plan[air]
         failures = []
         placed_by: dict[str, int] = {}
+        steps_of, latest = visit_steps(tl, n)
 
         def others(i):
             return np.concatenate([centers[j] for j in range(n) if j != i], axis=0) if n > 1 else None
@@ -204,8 +242,10 @@ class Planner:
             placed_by[got.how] = placed_by.get(got.how, 0) + 1
             if got.path is not None:
                 path_plan[i] = np.asarray(got.path.x)
+                plan_of[i] = k
             else:
                 path_plan.pop(i, None)
+                plan_of.pop(i, None)
             return got
 
         # Start poses: each AIR at its first tool-path's first waypoint.
@@ -235,6 +275,7 @@ class Planner:
         done_paths, placements, placing = 0, 0, 0.0
         for step, visits in enumerate(tl.visits[:T]):
             row = [None] * n
+            moved = set()
             for v in visits:
                 i, k, m = v.air, v.path, v.waypoint
                 w, nm, d = self.path_arrays(k)
@@ -255,22 +296,30 @@ class Planner:
                     why, pose, path = self._diagnose(
                         alone, i, m, x[i], base_z[i], mobile, centers, laying, planned, w, nm, d
                     )
-                    held = why["reason"] == "blocked" and [b["air"] for b in why["by"] if not b["laying"]]
-                    if held and len(held) == len(why["by"]) == 1:
-                        j = held[0]
-                        room = self._make_room(
-                            j, i, pose, step, waypoint_of, bases, joints, centers, base_z, airs[j].mobile
-                        )
+                    blockers = [b["air"] for b in why["by"]] if why["reason"] == "blocked" else []
+                    if len(blockers) == 1:
+                        j = blockers[0]
+                        plans = {a: (plan_of[a], path_plan[a]) for a in path_plan}
+                        sf = SoFar(
+                            step, x, centers, bases, joints, {u.air for u in visits}, moved, plans,
+                            steps_of, latest, tl.sequences, base_z, tuple(a.mobile for a in airs),
+                        )  # fmt: skip
+                        room = self._make_room(j, i, pose, path, k, m, sf)
                         if room is not None:
-                            steps, poses = room
-                            bases[steps, j], joints[steps, j] = poses[:, :N_BASE], poses[:, N_BASE : N_BASE + N_JOINTS]
-                            set_pose(j, poses[-1])
+                            kj, chain, start, poses, now = room
+                            bases[start:step, j] = poses[:, :N_BASE]
+                            joints[start:step, j] = poses[:, N_BASE : N_BASE + N_JOINTS]
+                            set_pose(j, now)
+                            path_plan[j] = chain
+                            plan_of[j] = kj
                             xi, ok = pose, True
                             if path is not None:
                                 path_plan[i] = path
+                                plan_of[i] = k
                 if not ok:
                     failures.append({"step": step, "air": i, "toolpath": inst.ids[k], "waypoint": m, **why})
                 set_pose(i, xi)
+                moved.add(i)
                 row[i] = (k, m)
             bases[step], joints[step] = x[:, :N_BASE], x[:, N_BASE : N_BASE + N_JOINTS]
             waypoint_of.append(row)
@@ -328,67 +377,93 @@ class Planner:
         ]
         return ({"reason": "blocked", "by": by}, pose, path) if by else ({"reason": "no solution found"}, pose, path)
 
-    def _make_room(self, j, i, pose_i, step, waypoint_of, bases, joints, centers, base_z, mobile):
-        """AIR j holds its pose and blocks AIR i's pose_i [10] at `step`: j's last tool-path (laid to its end)
-        is checked again from its base and, mobile, a ring of others (the batched check, every other AIR's
-        spheres where they stood at each waypoint's step, i's at pose_i at the last one), and a chain is kept
-        when every pose of it is clear of every other AIR at its own step, and its last pose, which j then
-        holds, is clear of them at every later step (i at pose_i at `step`; the others as `centers`
-        [n, S, 3] has them). Bases nearest j's come first. bases, joints [T, n, ...]: the plan so far.
-        Returns (the steps from j's first waypoint of that tool-path, or from 0 when it is j's first, to
-        `step`; j's pose at each [., 10]) or None."""
-        s, n = self.solver, len(centers)
-        e = next((t for t in range(step - 1, -1, -1) if waypoint_of[t][j] is not None), None)
-        if self.checker is None or e is None:
+    def _make_room(self, j, i, pose_i, path_i, k_i, m_i, sf: SoFar):
+        """AIR j is in the way of AIR i's pose_i [10] at waypoint m_i of its tool-path k_i at step `sf.step`
+        (path_i [M_i, 10]: i's plan of that tool-path when m_i is its first waypoint, else None). j's present
+        tool-path (the one it lays, or laid last and holds the last pose of; before its first, that one) is
+        laid again from its first waypoint: the batched check from j's base and, mobile, 63 others (around
+        it, `local_bases`, and around the tool-path, `ring_guesses`), each waypoint against every other AIR
+        where it stands at the step j takes that pose and at the last step j holds it (as planned before
+        `sf.step`; from it on, i at pose_i and then along its plan, the others along theirs). A complete chain is kept when every pose j takes
+        from that tool-path's first step (or step 0: an AIR holds its first tool-path's first pose before
+        it) to `sf.step` clears every other AIR at that step by the clearance margin; bases nearest j's come
+        first. The later steps solve j's waypoints against the new chain, as any plan. Returns (j's
+        tool-path, the chain [M, 10], the first step rewritten, j's pose at each step from it to before
+        `sf.step` [., 10], j's pose at `sf.step` [10]) or None."""
+        if self.checker is None or not sf.sequences[j]:
             return None
-        k = waypoint_of[e][j][0]
-        w, nm, d = self.path_arrays(k)
-        laid = [t for t in range(e + 1) if waypoint_of[t][j] is not None and waypoint_of[t][j][0] == k]
-        if len(laid) != len(w) or not laid[0]:  # between two waypoints, or from the first step on
+        s, n, step = self.solver, len(sf.centers), sf.step
+        at = step if j in sf.moved else step - 1  # the latest step whose pose of j is settled
+        kj = sf.latest[j][at][0] if at >= 0 else -1
+        first = kj == -1 or kj == sf.sequences[j][0]
+        kj = sf.sequences[j][0] if kj == -1 else kj
+        js = sf.steps_of[j, kj]
+        start = 0 if first else js[0]
+        later = sf.sequences[j].index(kj) + 1
+        stop = sf.steps_of[j, sf.sequences[j][later]][0] if later < len(sf.sequences[j]) else len(sf.latest[j])
+        ki = sf.steps_of[i, k_i]
+        if stop <= step:  # j places its next tool-path at this step, after i: not held in the way
             return None
+        w, nm, d = self.path_arrays(kj)
         seen = {}
 
         def spheres(xa, a):
             key = (a, np.asarray(xa).tobytes())
             if key not in seen:
-                seen[key] = np.asarray(s.centers(jnp.asarray(xa), base_z[a]))
+                seen[key] = np.asarray(s.centers(jnp.asarray(xa), sf.base_z[a]))
             return seen[key]
 
-        def pose_at(t, a):
-            return np.concatenate([bases[t, a], joints[t, a], [0.0]])
+        own = path_i if path_i is not None else (sf.plans[i][1] if sf.plans.get(i, (None,))[0] == k_i else None)
 
-        mine = spheres(pose_i, i)
+        def pose_at(a, t):  # every AIR but j at step t: as planned before `step`; from it on, as expected
+            if t < step:
+                return np.concatenate([sf.bases[t, a], sf.joints[t, a], [0.0]])
+            if a == i:
+                c = sum(1 for u in ki if u <= t) - 1
+                if c == m_i or own is None:
+                    return pose_i
+                return own[c] if sf.latest[i][t][0] == k_i else own[-1]
+            kp, mp = sf.latest[a][t]
+            ahead = t > step or (a in sf.visiting and a not in sf.moved)  # its pose there not settled yet
+            if ahead and a in sf.plans and sf.plans[a][0] == kp:
+                return sf.plans[a][1][mp]
+            return sf.x[a]
 
-        def around(t, last):  # the other AIRs' spheres at step t; at the last waypoint i's are pose_i's
-            return np.concatenate([mine if a == i and last else spheres(pose_at(t, a), a) for a in range(n) if a != j])
+        def others_at(t):
+            return np.stack([spheres(pose_at(a, t), a) for a in range(n) if a != j])  # [n - 1, S, 3]
 
-        per_waypoint = np.stack([around(t, t == e) for t in laid])
-        base, q_before = bases[e, j], joints[laid[0] - 1, j]
-        params = s.params(w[0], nm[0], d[0], q_before, base, base_z[j], per_waypoint[0])
+        radii = self.robot.spheres.radii
+        # The steps whose poses are settled, this one's included, are checked here; later ones are solved as
+        # the plan comes to them, against j's new chain.
+        window = range(start, step + 1)
+        around = np.stack([others_at(t) for t in window])  # [T, n - 1, S, 3]
+        # Each waypoint's pose against the others where they stand when j takes it and when j leaves it
+        # (its last step held; for the last waypoint, this step at most).
+        held = [start] + list(js[1:])
+        left = [u - 1 for u in js[1:]] + [max(js[-1], min(step, stop - 1))]
+        per_waypoint = np.stack([np.concatenate([others_at(a), others_at(b)]) for a, b in zip(held, left)])
+        per_waypoint = per_waypoint.reshape(len(js), -1, 3)
+        base = sf.x[j, :N_BASE]
+        q_before = sf.joints[start - 1, j] if start > 0 else sf.x[j, N_BASE : N_BASE + N_JOINTS]
+        params = s.params(w[0], nm[0], d[0], q_before, base, sf.base_z[j], per_waypoint[0])
         params = params._replace(others=jnp.asarray(per_waypoint))
         candidates = [base]
-        if mobile:  # its base, then a ring of others around the tool-path
-            ws = self.scene.workspace
-            ring = ring_guesses(
-                self.problem.scene.part_points[:, :2].mean(axis=0), w.mean(axis=0), self.config.placement
-            )
-            candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in ring]
+        if sf.mobile[j]:  # its base, then bases around it and a ring around the tool-path: 64 in all
+            ws, placement = self.scene.workspace, self.config.placement
+            centre = self.problem.scene.part_points[:, :2].mean(axis=0)
+            more = local_bases(base, w[0], placement) + ring_guesses(centre, w.mean(axis=0), placement)
+            candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in more]
         got = self.checker(np.array(candidates), q_before, w, nm, d, params, compactions=3)
-
-        def clear(xj, c):
-            return self._gap(spheres(xj, j), c) >= CLEARANCE_MARGIN - FEASIBLE
-
-        # Before its first tool-path an AIR holds that tool-path's first pose: then the new one from step 0.
-        steps = range(laid[0] if any(row[j] is not None for row in waypoint_of[: laid[0]]) else 0, step)
-        done = complete_chains(got)
-        for c in sorted(np.flatnonzero(done), key=lambda c: np.linalg.norm(candidates[c][:2] - base[:2])):
+        index = np.array([max(sum(1 for u in js if u <= t) - 1, 0) for t in window])  # j's waypoint at each step
+        for c in sorted(
+            np.flatnonzero(complete_chains(got)), key=lambda c: np.linalg.norm(candidates[c][:2] - base[:2])
+        ):
             chain = np.asarray(got.x[c])
-            # j's pose at each step: the chain's pose at the last waypoint it has laid by then
-            at = [chain[max(sum(1 for u in laid if u <= t) - 1, 0)] for t in steps]
-            if all(
-                clear(xj, spheres(pose_at(t, a), a)) for t, xj in zip(steps, at) for a in range(n) if a != j
-            ) and all(clear(chain[-1], mine if a == i else centers[a]) for a in range(n) if a != j):
-                return steps, np.array(at)
+            mine = s.path_centers(chain, sf.base_z[j])[index]  # [T, S, 3]
+            gaps = cross_clearances(mine[:, None], radii, around, radii)
+            if float(jnp.min(gaps)) >= CLEARANCE_MARGIN - FEASIBLE:
+                poses = chain[index[: step - start]]
+                return kj, chain, start, poses, chain[index[step - start]]
         return None
 
     def _gap(self, a, b) -> float:

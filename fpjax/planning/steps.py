@@ -67,6 +67,10 @@ def _centers(problem: StepProblem, x, base_z):
     return problem.centers(x, base_z)
 
 
+def _path_centers(problem: StepProblem, xs, base_z):
+    return jax.vmap(lambda x: problem.centers(x, base_z))(xs)
+
+
 class StepSolver:
     def __init__(self, problem: StepProblem, reach_count: int, config: SolverConfig = STEP_CONFIG):
         self.problem = problem
@@ -74,10 +78,19 @@ class StepSolver:
         self.config = config
         self._solve = jit_with_fields(problem, partial(_solve_waypoints, config=config))
         self.centers = jit_with_fields(problem, _centers)
+        self._path_centers = jit_with_fields(problem, _path_centers)
 
     def _padded(self, arrays, m: int):
         pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
         return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[pad]) for a in arrays)
+
+    def path_centers(self, xs, base_z) -> np.ndarray:
+        """[M, S, 3] m: the spheres' centres at each of M poses xs [M, 10] (padded to the instance's most
+        waypoints, so one compilation serves every tool-path)."""
+        xs = np.asarray(xs, np.float64)
+        m = len(xs)
+        pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
+        return np.asarray(self._path_centers(jnp.asarray(xs[pad]), base_z))[:m]
 
     def solve_step(self, x0, lower, upper, params) -> Solution:
         """One start x0 at `params`' waypoint, joint motion measured from `params.q_prev`."""

@@ -298,7 +298,7 @@ def test_the_roller_tilted_past_the_approach_limit(feasible):
         if row[0] is not None and not row[0].endswith("/0"):
             o, n, _ = waypoint_frame(part, row[0])
             frame = transforms(plan.robot, plan.bases[t, 0], plan.base_z[0], plan.joints[t, 0])[-1]
-            steep.append((np.degrees(np.arccos(frame[:3, 2] @ -n)), t, frame))
+            steep.append((np.degrees(np.arccos(np.clip(frame[:3, 2] @ -n, -1.0, 1.0))), t, frame))
     steep.sort(key=lambda s: -s[0])
     angle, t, frame = next(s for s in steep if clearance(plan, s[1], 0, triangles) > 0.02)
     best = (t, angle, frame)

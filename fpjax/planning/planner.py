@@ -384,12 +384,12 @@ class Planner:
         laid again from its first waypoint: the batched check from j's base and, mobile, 63 others (around
         it, `local_bases`, and around the tool-path, `ring_guesses`), each waypoint against every other AIR
         where it stands at the step j takes that pose and at the last step j holds it (as planned before
-        `sf.step`; from it on, i at pose_i and then along its plan, the others along theirs). A complete chain is kept when every pose j takes
-        from that tool-path's first step (or step 0: an AIR holds its first tool-path's first pose before
-        it) to `sf.step` clears every other AIR at that step by the clearance margin; bases nearest j's come
-        first. The later steps solve j's waypoints against the new chain, as any plan. Returns (j's
-        tool-path, the chain [M, 10], the first step rewritten, j's pose at each step from it to before
-        `sf.step` [., 10], j's pose at `sf.step` [10]) or None."""
+        `sf.step`; from it on, i at pose_i and then along its plan, the others along theirs). A complete
+        chain is kept when every pose j takes from that tool-path's first step (or step 0: an AIR holds its
+        first tool-path's first pose before it) to `sf.step` clears every other AIR at that step by the
+        clearance margin; bases nearest j's come first. The later steps solve j's waypoints against the new
+        chain, as any plan. Returns (j's tool-path, the chain [M, 10], the first step rewritten, j's pose at
+        each step from it to before `sf.step` [., 10], j's pose at `sf.step` [10]) or None."""
         if self.checker is None or not sf.sequences[j]:
             return None
         s, n, step = self.solver, len(sf.centers), sf.step

@@ -323,10 +323,9 @@ def test_an_air_in_the_way_lays_its_tool_path_again_clear_of_it(planned, laying)
     asked = pose(laid[0], 1)
     assert gap(pose(step - 1, 1), z[1], asked, z[0]) < 0.0  # the pose AIR 1 holds is in the way
     x = np.stack([pose(step - 1, a) for a in (0, 1)])
-    centers = np.stack([np.asarray(s.centers(jnp.asarray(x[a]), z[a])) for a in (0, 1)])
     k0, m0 = rows[step][0]  # AIR 0's waypoint at the step; the plans of both tool-paths, as they were laid
     plans = {0: (k0, np.stack([pose(t, 0) for t in steps_of[0, k0]])), 1: (k, np.stack([pose(t, 1) for t in laid]))}
-    sf = SoFar(step, x, centers, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
+    sf = SoFar(step, x, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
                result.timeline.sequences, z, (True, True))  # fmt: skip
     room = planner._make_room(1, 0, asked, None, k0, m0, sf)
     assert room is not None

@@ -21,6 +21,7 @@ found is kept, the validator names its violations, and planning goes on.
 from __future__ import annotations
 
 import time
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import jax
@@ -49,7 +50,6 @@ class SoFar:
 
     step: int
     x: np.ndarray  # [n, 10] every AIR's pose as the step sees it now
-    centers: np.ndarray  # [n, S, 3] m: their spheres
     bases: np.ndarray  # [T, n, 3]: the plan's bases and joints, filled before `step`
     joints: np.ndarray  # [T, n, 6]
     visiting: set  # the AIRs with a waypoint at `step`
@@ -291,7 +291,7 @@ class Planner:
                 else:
                     xi, ok = self._follow(i, k, m, x[i], path_plan.get(i), base_z[i], others(i), w, nm, d)
                 if not ok:
-                    laying = {u.air for u in visits}
+                    laying = {u.air for u in visits}  # the AIRs with a waypoint at this step
                     mobile, planned = airs[i].mobile, path_plan.get(i)
                     why, pose, path = self._diagnose(
                         alone, i, m, x[i], base_z[i], mobile, centers, laying, planned, w, nm, d
@@ -301,7 +301,7 @@ class Planner:
                         j = blockers[0]
                         plans = {a: (plan_of[a], path_plan[a]) for a in path_plan}
                         sf = SoFar(
-                            step, x, centers, bases, joints, {u.air for u in visits}, moved, plans,
+                            step, x, bases, joints, laying, moved, plans,
                             steps_of, latest, tl.sequences, base_z, tuple(a.mobile for a in airs),
                         )  # fmt: skip
                         room = self._make_room(j, i, pose, path, k, m, sf)
@@ -392,7 +392,7 @@ class Planner:
         each step from it to before `sf.step` [., 10], j's pose at `sf.step` [10]) or None."""
         if self.checker is None or not sf.sequences[j]:
             return None
-        s, n, step = self.solver, len(sf.centers), sf.step
+        s, n, step = self.solver, len(sf.x), sf.step
         at = step if j in sf.moved else step - 1  # the latest step whose pose of j is settled
         kj = sf.latest[j][at][0] if at >= 0 else -1
         first = kj == -1 or kj == sf.sequences[j][0]
@@ -419,7 +419,7 @@ class Planner:
             if t < step:
                 return np.concatenate([sf.bases[t, a], sf.joints[t, a], [0.0]])
             if a == i:
-                c = sum(1 for u in ki if u <= t) - 1
+                c = bisect_right(ki, t) - 1
                 if c == m_i or own is None:
                     return pose_i
                 return own[c] if sf.latest[i][t][0] == k_i else own[-1]
@@ -454,7 +454,7 @@ class Planner:
             more = local_bases(base, w[0], placement) + ring_guesses(centre, w.mean(axis=0), placement)
             candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in more]
         got = self.checker(np.array(candidates), q_before, w, nm, d, params, compactions=3)
-        index = np.array([max(sum(1 for u in js if u <= t) - 1, 0) for t in window])  # j's waypoint at each step
+        index = np.array([max(bisect_right(js, t) - 1, 0) for t in window])  # j's waypoint at each step
         for c in sorted(
             np.flatnonzero(complete_chains(got)), key=lambda c: np.linalg.norm(candidates[c][:2] - base[:2])
         ):

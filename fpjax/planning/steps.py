@@ -80,17 +80,18 @@ class StepSolver:
         self.centers = jit_with_fields(problem, _centers)
         self._path_centers = jit_with_fields(problem, _path_centers)
 
+    def _rows(self, m: int) -> np.ndarray:
+        """Row indices that pad m rows to the instance's most waypoints, repeating the last."""
+        return np.minimum(np.arange(max(self.reach_count, m)), m - 1)
+
     def _padded(self, arrays, m: int):
-        pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
-        return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[pad]) for a in arrays)
+        return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[self._rows(m)]) for a in arrays)
 
     def path_centers(self, xs, base_z) -> np.ndarray:
         """[M, S, 3] m: the spheres' centres at each of M poses xs [M, 10] (padded to the instance's most
         waypoints, so one compilation serves every tool-path)."""
         xs = np.asarray(xs, np.float64)
-        m = len(xs)
-        pad = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
-        return np.asarray(self._path_centers(jnp.asarray(xs[pad]), base_z))[:m]
+        return np.asarray(self._path_centers(jnp.asarray(xs[self._rows(len(xs))]), base_z))[: len(xs)]
 
     def solve_step(self, x0, lower, upper, params) -> Solution:
         """One start x0 at `params`' waypoint, joint motion measured from `params.q_prev`."""

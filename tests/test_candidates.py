@@ -186,3 +186,52 @@ def test_the_far_ring_stands_farther_out_and_faces_the_tool_path():
     np.testing.assert_allclose(distance, 0.9 * np.array([1.3, 1.5] * 3), atol=1e-12)
     facing = np.stack([np.cos(far[:, 2]), np.sin(far[:, 2])], axis=1)
     np.testing.assert_allclose(np.sum(facing * (point[:2] - far[:, :2]), axis=1), distance, atol=1e-12)
+
+
+def test_nearest_bases_are_checked_first_and_the_rest_only_when_none_lays_the_tool_path():
+    # A stand-in for the batched check: a base lays the tool-path (3 waypoints) when it is listed in
+    # `complete`, with that joint change as its cost. Bases 0.1 m away in six directions (motion 0.1),
+    # the same turned 0.3 rad (motion 0.3), and four 0.5 m away (motion 0.5).
+    from fpjax.planning.base import _least_motion, _nearest_first
+    from fpjax.planning.candidates import PathCheck
+
+    angles = np.radians(np.arange(0, 360, 60))
+    ring = [np.array([0.1 * np.cos(a), 0.1 * np.sin(a), y]) for y in (0.0, 0.3) for a in angles]
+    bases = np.array(ring + [[0.5 * np.cos(a), 0.5 * np.sin(a), 0.0] for a in angles[:4]])
+    calls = []
+
+    def fake_check(complete):
+        def check(rows):
+            calls.append(len(rows))
+            done = np.array([complete.get(i, np.inf) for i in map(index_of, rows)])
+            x = np.zeros((len(rows), 3, 10))
+            x[:, :, :3] = rows[:, None]
+            lead = np.where(np.isfinite(done), 3, 1)
+            return PathCheck(lead, done, np.zeros(len(rows)), x, np.zeros((len(rows), 3)))
+
+        return check
+
+    def index_of(row):
+        return int(np.flatnonzero(np.all(bases == row, axis=1))[0])
+
+    def picked(got):
+        i = _least_motion(got, np.zeros(3))
+        return None if i is None else index_of(got.x[i, 0, :3])
+
+    # One of the six nearest lays it (and a farther one at a smaller joint change): one call of six.
+    complete = {4: 0.3, 13: 0.1}
+    got, n = _nearest_first(fake_check(complete), bases, np.zeros(3), first=8)
+    assert calls == [6] and n == 6 and picked(got) == 4
+    assert picked(fake_check(complete)(bases)) == 4  # what checking all 16 at once picks
+    # None of the six does: the other ten in a second call, merged in the bases' order.
+    calls.clear()
+    complete = {7: 0.2, 14: 0.1}
+    got, n = _nearest_first(fake_check(complete), bases, np.zeros(3), first=8)
+    assert calls == [6, 10] and n == 16 and picked(got) == 7
+    np.testing.assert_array_equal(got.x[:, 0, :3], bases)
+    np.testing.assert_array_equal(got.cost, fake_check(complete)(bases).cost)
+    # A tie is never split: room for four takes the six of least motion; room for all of them, one call.
+    calls.clear()
+    _nearest_first(fake_check({}), bases, np.zeros(3), first=4)
+    _nearest_first(fake_check({}), bases, np.zeros(3), first=16)
+    assert calls == [6, 10, 16]

@@ -3,9 +3,10 @@
 For an arm the closed-form inverse kinematics fits, candidate bases are first checked for the whole
 tool-path in batched calls (planning/candidates.py), first success wins:
 a. the previous base pose alone (no base motion), at three compactions;
-b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path, in
-   one call: of those that lay the whole tool-path, the least base motion of Eq. 14, then the smallest
-   joint change along it; then the bases between that one and the previous one (`shorter`), in one call.
+b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path,
+   nearest first (`_nearest_first`): of those that lay the whole tool-path, the least base motion of
+   Eq. 14, then the smallest joint change along it; then the bases between that one and the previous one
+   (`shorter`), in one call.
    When none lays it: the two that lay the most, moved `shifts` away from and towards the first waypoint
    they fail; then the ring farther out (`far_scales`, `far_bearings_deg`); then the candidates of b at
    three compactions;
@@ -400,11 +401,14 @@ class BasePlacer:
         params = self.solver.params(wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others)
         ws = self.problem.scene.workspace  # [2, 2]: x and y bounds of a base
 
-        def check(bases, compactions=1):  # every candidate inside the workspace, as the solver's
-            bases = np.array(bases, np.float64)  # box keeps it
+        def inside(bases):  # every candidate inside the workspace, as the solver's box keeps it
+            bases = np.array(bases, np.float64)
             if mobile:
                 bases[:, :2] = np.clip(bases[:, :2], ws[:, 0], ws[:, 1])
-            return self.checker(bases, q_prev, wp, nm, dr, params, compactions)
+            return bases
+
+        def check(bases, compactions=1):
+            return self.checker(inside(bases), q_prev, wp, nm, dr, params, compactions)
 
         got = check(base_prev[None], compactions=3)
         if complete_chains(got)[0]:
@@ -430,8 +434,8 @@ class BasePlacer:
             + [base_guess(self.center, point, self.config)]
             + ring_guesses(self.center, point, self.config)
         )
-        got = check(bases)
-        tried = 1 + len(bases)
+        got, checked = _nearest_first(check, inside(bases), base_prev, self.config.nearest_first)
+        tried = 1 + checked
         best = _least_motion(got, base_prev)
         if best is not None:
             move = got.x[best, 0, :N_BASE] - base_prev
@@ -564,6 +568,32 @@ class BasePlacer:
 def complete_chains(got: PathCheck) -> np.ndarray:
     """[C] bool: the candidate's chain lays every waypoint, each within the step problem's bounds."""
     return np.isfinite(got.cost) & (got.lead == got.x.shape[1]) & np.all(got.violation <= FEASIBLE, axis=1)
+
+
+def nearest_groups(distance, first: int) -> list[np.ndarray]:
+    """Candidates by ascending `distance` [C] in at most two groups of indices (each ascending): as many of
+    the nearest as fit in `first`, ties kept together (at least the nearest tie), then all the others.
+    Checked group by group, first success wins, they try the candidates in the order one sorted list
+    would, a call for the nearest few before one for the many."""
+    levels = np.unique(distance)  # ascending
+    fits = levels[np.searchsorted(np.sort(distance), levels, side="right") <= first]
+    near = distance <= (fits[-1] if len(fits) else levels[0])
+    return [np.flatnonzero(near)] + ([np.flatnonzero(~near)] if not near.all() else [])
+
+
+def _nearest_first(check, bases, base_prev, first: int) -> tuple[PathCheck, int]:
+    """`check(bases)` for candidates [C, 3] by `nearest_groups` of their base motion (Eq. 14 to 1 mm, as
+    `_least_motion` ranks them): the others are checked only when none of the nearest lays the whole
+    tool-path. Every other candidate moves the base farther, so the first call's pick by `_least_motion` is
+    the one all C would give. Returns the PathCheck of the candidates checked (only the first ones, or all
+    C in `bases`' order) and how many were checked."""
+    groups = nearest_groups(np.round(base_motion(bases, base_prev), 3), first)
+    got = check(bases[groups[0]])
+    if len(groups) == 1 or complete_chains(got).any():
+        return got, len(groups[0])
+    rest = check(bases[groups[1]])
+    order = np.argsort(np.concatenate(groups), kind="stable")
+    return PathCheck(*(np.concatenate([a, b])[order] for a, b in zip(got, rest))), len(bases)
 
 
 def _least_motion(got: PathCheck, base_prev) -> int | None:

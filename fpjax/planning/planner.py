@@ -34,7 +34,15 @@ from fpjax.kinematics.reach import beyond_every_base, within_reach
 from fpjax.kinematics.robots import Robot
 from fpjax.kinematics.roller import laying_directions
 from fpjax.kinematics.spheres import cross_clearances
-from fpjax.planning.base import BasePlacer, arm_guesses, base_guess, complete_chains, local_bases, ring_guesses
+from fpjax.planning.base import (
+    BasePlacer,
+    arm_guesses,
+    base_guess,
+    complete_chains,
+    local_bases,
+    nearest_groups,
+    ring_guesses,
+)
 from fpjax.planning.candidates import PathChecker
 from fpjax.planning.config import PlannerConfig
 from fpjax.planning.problem import CLEARANCE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
@@ -387,7 +395,8 @@ class Planner:
         `sf.step`; from it on, i at pose_i and then along its plan, the others along theirs). A complete
         chain is kept when every pose j takes from that tool-path's first step (or step 0: an AIR holds its
         first tool-path's first pose before it) to `sf.step` clears every other AIR at that step by the
-        clearance margin; bases nearest j's come first. The later steps solve j's waypoints against the new
+        clearance margin; bases nearest j's come first, and the farther ones are checked only when none
+        of the nearest few is kept (`nearest_groups`). The later steps solve j's waypoints against the new
         chain, as any plan. Returns (j's tool-path, the chain [M, 10], the first step rewritten, j's pose at
         each step from it to before `sf.step` [., 10], j's pose at `sf.step` [10]) or None."""
         if self.checker is None or not sf.sequences[j]:
@@ -453,17 +462,18 @@ class Planner:
             centre = self.problem.scene.part_points[:, :2].mean(axis=0)
             more = local_bases(base, w[0], placement) + ring_guesses(centre, w.mean(axis=0), placement)
             candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in more]
-        got = self.checker(np.array(candidates), q_before, w, nm, d, params, compactions=3)
+        candidates = np.array(candidates)
+        distance = np.linalg.norm(candidates[:, :2] - base[:2], axis=1)
         index = np.array([max(bisect_right(js, t) - 1, 0) for t in window])  # j's waypoint at each step
-        for c in sorted(
-            np.flatnonzero(complete_chains(got)), key=lambda c: np.linalg.norm(candidates[c][:2] - base[:2])
-        ):
-            chain = np.asarray(got.x[c])
-            mine = s.path_centers(chain, sf.base_z[j])[index]  # [T, S, 3]
-            gaps = cross_clearances(mine[:, None], radii, around, radii)
-            if float(jnp.min(gaps)) >= CLEARANCE_MARGIN - FEASIBLE:
-                poses = chain[index[: step - start]]
-                return kj, chain, start, poses, chain[index[step - start]]
+        for group in nearest_groups(distance, self.config.placement.nearest_first):
+            got = self.checker(candidates[group], q_before, w, nm, d, params, compactions=3)
+            for c in sorted(np.flatnonzero(complete_chains(got)), key=lambda c: distance[group[c]]):
+                chain = np.asarray(got.x[c])
+                mine = s.path_centers(chain, sf.base_z[j])[index]  # [T, S, 3]
+                gaps = cross_clearances(mine[:, None], radii, around, radii)
+                if float(jnp.min(gaps)) >= CLEARANCE_MARGIN - FEASIBLE:
+                    poses = chain[index[: step - start]]
+                    return kj, chain, start, poses, chain[index[step - start]]
         return None
 
     def _gap(self, a, b) -> float:

@@ -342,6 +342,56 @@ def test_an_air_in_the_way_lays_its_tool_path_again_clear_of_it(planned, laying)
     assert report.feasible, report.violations[:3]
 
 
+def test_an_air_that_cannot_be_passed_has_its_own_tool_path_laid_again(planned):
+    # The other way round, as the plan does when the AIR in the way cannot step out of it: in the patch
+    # plan, a step where AIR 0 lays a waypoint two or more into a tool-path and AIR 1 holds a pose. AIR 1
+    # is put at AIR 0's pose at that tool-path's first waypoint (the same base: in the way of AIR 0's
+    # pose at the step). AIR 0, not yet moved at the step, has its tool-path laid again from another base:
+    # its pose at the step is the new chain's waypoint there and clears AIR 1 by the margin, every pose
+    # of it from the tool-path's start clears AIR 1 where AIR 1 stood, and the validator passes the chain.
+    from fpjax.planning.problem import CLEARANCE_MARGIN
+    from tests.instances import validate_chain
+
+    part, planner, _, result = planned
+    s, radii, z = planner.solver, planner.robot.spheres.radii, result.base_z
+    rows = result.waypoint_of
+    steps_of, latest = visit_steps(result.timeline, 2)
+
+    def pose(t, a):
+        return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
+
+    def gap(xa, za, xb, zb):
+        ca, cb = (np.asarray(s.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
+        return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
+
+    step = next(
+        t
+        for t in range(1, len(rows))
+        if rows[t][0] is not None and rows[t][0][1] >= 2 and rows[t][1] is None and latest[1][t][0] >= 0
+    )
+    k0, m0 = rows[step][0]
+    laid = steps_of[0, k0]
+    k1, m1 = latest[1][step]
+    blocker = pose(laid[0], 0)
+    assert gap(pose(step, 0), z[0], blocker, z[1]) < 0.0  # AIR 0's planned pose at the step is blocked
+    x = np.stack([pose(step - 1, a) for a in (0, 1)])
+    plans = {0: (k0, np.stack([pose(t, 0) for t in laid]))}
+    sf = SoFar(step, x, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
+               result.timeline.sequences, z, (True, True))  # fmt: skip
+    room = planner._make_room(0, 1, blocker, None, k1, m1, sf)
+    assert room is not None
+    kr, chain, start, poses, now = room
+    before = any(rows[t][0] is not None for t in range(laid[0]))
+    assert kr == k0 and start == (laid[0] if before else 0) and poses.shape == (step - start, 10)
+    assert chain.shape == (len(laid), 10) and np.array_equal(now, chain[m0])
+    assert np.ptp(chain[:, :3], axis=0).max() == 0.0 and not np.allclose(chain[0, :2], result.bases[laid[0], 0, :2])
+    assert gap(now, z[0], blocker, z[1]) >= CLEARANCE_MARGIN - 1e-6
+    for t, xi in zip(range(start, step), poses):
+        assert gap(xi, z[0], pose(t, 1), z[1]) >= CLEARANCE_MARGIN - 1e-6, t
+    report = validate_chain(part, planner, chain[0, :3], chain[:, 3:9], k0)
+    assert report.feasible, report.violations[:3]
+
+
 def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsys):
     inst = patch_instance(dome_part)
     save_instance(inst, tmp_path / "patch.json")

@@ -13,8 +13,9 @@ tool-path is laid again from its first waypoint (`_make_room`: the batched check
 around it and a ring around the tool-path, each waypoint against the other AIRs where they stand when it
 takes that pose and when it leaves it, the blocked AIR at the pose it needs) and kept when every pose it
 takes from that tool-path's start to the step clears every other AIR; its rows are rewritten, the blocked
-AIR takes its pose, and the later steps follow the new chain. Otherwise the waypoint is recorded as a
-failure, with why: out of reach (proven), blocked by the AIRs named, or no solution found; the best pose
+AIR takes its pose, and the later steps follow the new chain. When none is kept and the blocked AIR is
+past its tool-path's first waypoint, the blocked AIR's own tool-path is laid again so instead, clear of
+that AIR where it stands and then along its plan. Otherwise the waypoint is recorded as a failure, with why: out of reach (proven), blocked by the AIRs named, or no solution found; the best pose
 found is kept, the validator names its violations, and planning goes on.
 """
 
@@ -312,16 +313,26 @@ class Planner:
                             step, x, bases, joints, laying, moved, plans,
                             steps_of, latest, tl.sequences, base_z, tuple(a.mobile for a in airs),
                         )  # fmt: skip
-                        room = self._make_room(j, i, pose, path, k, m, sf)
+                        mover, room = j, self._make_room(j, i, pose, path, k, m, sf)
+                        kj, mj = latest[j][step]
+                        if room is None and m > 0 and kj >= 0:
+                            # j cannot step out of i's way: i's tool-path laid again from its first waypoint
+                            # instead, clear of j where it stands at this step and then along its plan.
+                            pose_j = x[j]
+                            if j in laying and j not in moved and plan_of.get(j) == kj:
+                                pose_j = path_plan[j][mj]
+                            mover, room = i, self._make_room(i, j, pose_j, None, kj, mj, sf)
                         if room is not None:
-                            kj, chain, start, poses, now = room
-                            bases[start:step, j] = poses[:, :N_BASE]
-                            joints[start:step, j] = poses[:, N_BASE : N_BASE + N_JOINTS]
-                            set_pose(j, now)
-                            path_plan[j] = chain
-                            plan_of[j] = kj
-                            xi, ok = pose, True
-                            if path is not None:
+                            kr, chain, start, poses, now = room
+                            bases[start:step, mover] = poses[:, :N_BASE]
+                            joints[start:step, mover] = poses[:, N_BASE : N_BASE + N_JOINTS]
+                            set_pose(mover, now)
+                            path_plan[mover] = chain
+                            plan_of[mover] = kr
+                            # The rewritten rows lay each of their waypoints: failures there are gone.
+                            failures[:] = [f for f in failures if not (f["air"] == mover and start <= f["step"] < step)]
+                            xi, ok = (pose, True) if mover == j else (now, True)
+                            if mover == j and path is not None:
                                 path_plan[i] = path
                                 plan_of[i] = k
                 if not ok:

@@ -15,8 +15,9 @@ takes that pose and when it leaves it, the blocked AIR at the pose it needs) and
 takes from that tool-path's start to the step clears every other AIR; its rows are rewritten, the blocked
 AIR takes its pose, and the later steps follow the new chain. When none is kept and the blocked AIR is
 past its tool-path's first waypoint, the blocked AIR's own tool-path is laid again so instead, clear of
-that AIR where it stands and then along its plan. Otherwise the waypoint is recorded as a failure, with why: out of reach (proven), blocked by the AIRs named, or no solution found; the best pose
-found is kept, the validator names its violations, and planning goes on.
+that AIR where it stands and then along its plan. Otherwise the waypoint is recorded as a failure, with
+why: out of reach (proven), blocked by the AIRs named, or no solution found; the best pose found is kept,
+the validator names its violations, and planning goes on.
 """
 
 from __future__ import annotations

@@ -28,6 +28,18 @@ def planned(patch_plan):
     return part, planner, airs, result
 
 
+def plan_pose(result, t, a):
+    """[10]: AIR a's pose at step t of a PlanResult."""
+    return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
+
+
+def least_gap(planner, xa, za, xb, zb) -> float:
+    """m: the least clearance between the spheres of pose xa (base top za) and pose xb (zb)."""
+    radii = planner.robot.spheres.radii
+    ca, cb = (np.asarray(planner.solver.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
+    return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
+
+
 def test_patch_is_planned_completely_and_validates(planned):
     part, planner, airs, result = planned
     assert result.failures == []
@@ -62,10 +74,10 @@ def test_padded_path_solve_equals_the_unpadded_one(ur_patch_plan):
     w, nm, d = planner.path_arrays(k)
     t = next(t for t, row in enumerate(result.waypoint_of) if row[0] == (k, 0) or row[1] == (k, 0))
     i = 0 if result.waypoint_of[t][0] == (k, 0) else 1
-    x0 = jnp.asarray(np.concatenate([result.bases[t, i], result.joints[t, i], [0.0]]))
+    x0 = jnp.asarray(plan_pose(result, t, i))
     lower, upper = planner.problem.bounds(result.bases[t, i], base_free=False)
     # The other AIR's spheres at that step, as the planner passes them (the shapes its kernels compiled for).
-    other = jnp.asarray(np.concatenate([result.bases[t, 1 - i], result.joints[t, 1 - i], [0.0]]))
+    other = jnp.asarray(plan_pose(result, t, 1 - i))
     others = np.asarray(s.centers(other, result.base_z[1 - i]))
     params = s.params(w[0], nm[0], d[0], result.joints[t, i], result.bases[t, i], result.base_z[i], others)
     padded = s.solve_path(x0, lower, upper, params, w, nm, d)
@@ -264,7 +276,7 @@ def test_an_unreached_waypoint_says_why(planned):
     placer = BasePlacer(s, 0, planner.checker, planner.config.placement)
 
     def pose(t):
-        return np.concatenate([result.bases[t, 0], result.joints[t, 0], [0.0]])
+        return plan_pose(result, t, 0)
 
     def why(t, mobile=True, lift=0.0, aside=0.0):
         k, m = result.waypoint_of[t][0]
@@ -284,21 +296,42 @@ def test_an_unreached_waypoint_says_why(planned):
     assert why(later, lift=3.0, mobile=False) == {"reason": "out of reach", "of": "its base"}
 
 
+def check_relaid(part, planner, result, room, mover, k, step, m, blocker):
+    """What `_make_room` must give when AIR `mover` lays its tool-path k again, clear of the other AIR at
+    pose `blocker` at `step` (where mover is at waypoint m): the tool-path from its first waypoint (from
+    step 0 when it is mover's first, held before it), one new base, the pose at the step the chain's
+    waypoint m and clear of the blocker by the margin, every rewritten pose clear of the other AIR where
+    it stood at its step, and the validator (numpy kinematics, the part's mesh) passing the chain.
+    Returns the chain's poses before the step [., 10]."""
+    from fpjax.planning.problem import CLEARANCE_MARGIN
+    from tests.instances import validate_chain
+
+    other, z, rows = 1 - mover, result.base_z, result.waypoint_of
+    laid = visit_steps(result.timeline, 2)[0][mover, k]
+    assert room is not None
+    kr, chain, start, poses, now = room
+    before = any(rows[t][mover] is not None for t in range(laid[0]))
+    assert kr == k and start == (laid[0] if before else 0) and poses.shape == (step - start, 10)
+    assert chain.shape == (len(laid), 10) and np.array_equal(now, chain[m])
+    assert np.ptp(chain[:, :3], axis=0).max() == 0.0 and not np.allclose(chain[0, :2], result.bases[laid[0], mover, :2])
+    assert least_gap(planner, now, z[mover], blocker, z[other]) >= CLEARANCE_MARGIN - 1e-6
+    for t, xm in zip(range(start, step), poses):
+        assert least_gap(planner, xm, z[mover], plan_pose(result, t, other), z[other]) >= CLEARANCE_MARGIN - 1e-6, t
+    report = validate_chain(part, planner, chain[0, :3], chain[:, 3:9], k)
+    assert report.feasible, report.violations[:3]
+    return poses
+
+
 @pytest.mark.parametrize("laying", [False, True], ids=["holding its last pose", "between two waypoints"])
 def test_an_air_in_the_way_lays_its_tool_path_again_clear_of_it(planned, laying):
     # In the patch plan, a step where AIR 0 lays and AIR 1 does not: it holds the last pose of a tool-path it
     # has laid, or (laying) the pose of a waypoint of one it is laying, two or more in and before its
     # last. AIR 0 asks for the spheres of AIR 1's pose at that tool-path's first waypoint (that pose taken
     # as AIR 0's): AIR 1's pose, on the same base, is in their way. Its tool-path is laid again, every
-    # waypoint of it, from another base: its pose at the step clears them, every pose of it from that
-    # tool-path's start clears AIR 0 where AIR 0 stood at its step, and the validator (numpy kinematics,
-    # the part's mesh) passes the new chain.
-    from fpjax.planning.problem import CLEARANCE_MARGIN
-    from tests.instances import validate_chain
-
+    # waypoint of it, from another base (`check_relaid`), and its pose held just before the step is the
+    # chain's pose there.
     part, planner, _, result = planned
-    s, radii, z = planner.solver, planner.robot.spheres.radii, result.base_z
-    rows = result.waypoint_of
+    z, rows = result.base_z, result.waypoint_of
     steps_of, latest = visit_steps(result.timeline, 2)
 
     def size(k):
@@ -310,60 +343,33 @@ def test_an_air_in_the_way_lays_its_tool_path_again_clear_of_it(planned, laying)
             return False
         return 2 <= m < size(k) - 1 if laying else m == size(k) - 1
 
-    def pose(t, a):
-        return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
-
-    def gap(xa, za, xb, zb):
-        ca, cb = (np.asarray(s.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
-        return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
-
     step = next(t for t in range(1, len(rows)) if wanted(t))
     k, m1 = latest[1][step - 1]
     laid = steps_of[1, k]
-    asked = pose(laid[0], 1)
-    assert gap(pose(step - 1, 1), z[1], asked, z[0]) < 0.0  # the pose AIR 1 holds is in the way
-    x = np.stack([pose(step - 1, a) for a in (0, 1)])
+    asked = plan_pose(result, laid[0], 1)
+    assert least_gap(planner, plan_pose(result, step - 1, 1), z[1], asked, z[0]) < 0.0  # AIR 1's held pose
+    x = np.stack([plan_pose(result, step - 1, a) for a in (0, 1)])
     k0, m0 = rows[step][0]  # AIR 0's waypoint at the step; the plans of both tool-paths, as they were laid
-    plans = {0: (k0, np.stack([pose(t, 0) for t in steps_of[0, k0]])), 1: (k, np.stack([pose(t, 1) for t in laid]))}
+    plans = {
+        0: (k0, np.stack([plan_pose(result, t, 0) for t in steps_of[0, k0]])),
+        1: (k, np.stack([plan_pose(result, t, 1) for t in laid])),
+    }
     sf = SoFar(step, x, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
                result.timeline.sequences, z, (True, True))  # fmt: skip
     room = planner._make_room(1, 0, asked, None, k0, m0, sf)
-    assert room is not None
-    kj, chain, start, poses, now = room
-    # from the tool-path's first waypoint, or from step 0 if it is AIR 1's first (held before it)
-    before = any(rows[t][1] is not None for t in range(laid[0]))
-    assert kj == k and start == (laid[0] if before else 0) and poses.shape == (step - start, 10)
-    assert chain.shape == (size(k), 10) and np.array_equal(now, chain[m1]) and np.array_equal(poses[-1], chain[m1])
-    assert np.ptp(chain[:, :3], axis=0).max() == 0.0 and not np.allclose(chain[0, :2], result.bases[laid[0], 1, :2])
-    assert gap(now, z[1], asked, z[0]) >= CLEARANCE_MARGIN - 1e-6  # clear of what AIR 0 asks for, by the margin
-    for t, xj in zip(range(start, step), poses):
-        assert gap(xj, z[1], pose(t, 0), z[0]) >= CLEARANCE_MARGIN - 1e-6, t
-    report = validate_chain(part, planner, chain[0, :3], chain[:, 3:9], k)
-    assert report.feasible, report.violations[:3]
+    poses = check_relaid(part, planner, result, room, 1, k, step, m1, asked)
+    assert np.array_equal(poses[-1], room[1][m1])
 
 
 def test_an_air_that_cannot_be_passed_has_its_own_tool_path_laid_again(planned):
     # The other way round, as the plan does when the AIR in the way cannot step out of it: in the patch
     # plan, a step where AIR 0 lays a waypoint two or more into a tool-path and AIR 1 holds a pose. AIR 1
     # is put at AIR 0's pose at that tool-path's first waypoint (the same base: in the way of AIR 0's
-    # pose at the step). AIR 0, not yet moved at the step, has its tool-path laid again from another base:
-    # its pose at the step is the new chain's waypoint there and clears AIR 1 by the margin, every pose
-    # of it from the tool-path's start clears AIR 1 where AIR 1 stood, and the validator passes the chain.
-    from fpjax.planning.problem import CLEARANCE_MARGIN
-    from tests.instances import validate_chain
-
+    # pose at the step). AIR 0, not yet moved at the step, has its tool-path laid again from another base,
+    # clear of AIR 1 (`check_relaid`).
     part, planner, _, result = planned
-    s, radii, z = planner.solver, planner.robot.spheres.radii, result.base_z
-    rows = result.waypoint_of
+    z, rows = result.base_z, result.waypoint_of
     steps_of, latest = visit_steps(result.timeline, 2)
-
-    def pose(t, a):
-        return np.concatenate([result.bases[t, a], result.joints[t, a], [0.0]])
-
-    def gap(xa, za, xb, zb):
-        ca, cb = (np.asarray(s.centers(jnp.asarray(x), zz)) for x, zz in ((xa, za), (xb, zb)))
-        return (np.linalg.norm(ca[:, None] - cb[None], axis=-1) - radii[:, None] - radii[None, :]).min()
-
     step = next(
         t
         for t in range(1, len(rows))
@@ -372,24 +378,14 @@ def test_an_air_that_cannot_be_passed_has_its_own_tool_path_laid_again(planned):
     k0, m0 = rows[step][0]
     laid = steps_of[0, k0]
     k1, m1 = latest[1][step]
-    blocker = pose(laid[0], 0)
-    assert gap(pose(step, 0), z[0], blocker, z[1]) < 0.0  # AIR 0's planned pose at the step is blocked
-    x = np.stack([pose(step - 1, a) for a in (0, 1)])
-    plans = {0: (k0, np.stack([pose(t, 0) for t in laid]))}
+    blocker = plan_pose(result, laid[0], 0)
+    assert least_gap(planner, plan_pose(result, step, 0), z[0], blocker, z[1]) < 0.0  # AIR 0's pose is blocked
+    x = np.stack([plan_pose(result, step - 1, a) for a in (0, 1)])
+    plans = {0: (k0, np.stack([plan_pose(result, t, 0) for t in laid]))}
     sf = SoFar(step, x, result.bases, result.joints, {0}, set(), plans, steps_of, latest,
                result.timeline.sequences, z, (True, True))  # fmt: skip
     room = planner._make_room(0, 1, blocker, None, k1, m1, sf)
-    assert room is not None
-    kr, chain, start, poses, now = room
-    before = any(rows[t][0] is not None for t in range(laid[0]))
-    assert kr == k0 and start == (laid[0] if before else 0) and poses.shape == (step - start, 10)
-    assert chain.shape == (len(laid), 10) and np.array_equal(now, chain[m0])
-    assert np.ptp(chain[:, :3], axis=0).max() == 0.0 and not np.allclose(chain[0, :2], result.bases[laid[0], 0, :2])
-    assert gap(now, z[0], blocker, z[1]) >= CLEARANCE_MARGIN - 1e-6
-    for t, xi in zip(range(start, step), poses):
-        assert gap(xi, z[0], pose(t, 1), z[1]) >= CLEARANCE_MARGIN - 1e-6, t
-    report = validate_chain(part, planner, chain[0, :3], chain[:, 3:9], k0)
-    assert report.feasible, report.violations[:3]
+    check_relaid(part, planner, result, room, 0, k0, step, m0, blocker)
 
 
 def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsys):

@@ -36,7 +36,7 @@ import numpy as np
 from fpjax.kinematics.arm_ik import closed_form_solutions
 from fpjax.kinematics.ik import bend_slack, numerical_branches
 from fpjax.kinematics.reach import arc_frames
-from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields
+from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields, padded_rows
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FEASIBLE
 
@@ -210,7 +210,7 @@ class PathChecker:
         """`check_paths`' arguments after the bases, for a tool-path of M waypoints [M, 3] and the first
         `compactions` of `DEFORMATIONS` (1 or 3)."""
         m = len(waypoints)
-        rows = np.minimum(np.arange(max(self.reach_count, m)), m - 1)
+        rows = padded_rows(m, self.reach_count)
         lo, hi = self.problem.limits.deformation
         radius = self.problem.robot.roller_radius
         frames = np.stack(

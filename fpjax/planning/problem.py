@@ -259,6 +259,12 @@ class StepProblem:
         return lower, upper
 
 
+def padded_rows(m: int, count: int) -> np.ndarray:
+    """Row indices that pad a tool-path's m rows to `count` (the instance's most waypoints; at least m),
+    repeating the last: every tool-path then has one shape, and a kernel compiles once for all of them."""
+    return np.minimum(np.arange(max(count, m)), m - 1)
+
+
 FOOTPRINT_ROWS = 256  # the footprint's half-planes are padded to a multiple of this many rows
 
 

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fpjax.planning.problem import N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields
+from fpjax.planning.problem import N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields, padded_rows
 from fpjax.planning.solver import MAX_ITERATIONS, Solution, SolverConfig, solve
 
 PREDICTOR_ITERATIONS = 3
@@ -80,18 +80,16 @@ class StepSolver:
         self.centers = jit_with_fields(problem, _centers)
         self._path_centers = jit_with_fields(problem, _path_centers)
 
-    def _rows(self, m: int) -> np.ndarray:
-        """Row indices that pad m rows to the instance's most waypoints, repeating the last."""
-        return np.minimum(np.arange(max(self.reach_count, m)), m - 1)
-
     def _padded(self, arrays, m: int):
-        return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[self._rows(m)]) for a in arrays)
+        rows = padded_rows(m, self.reach_count)
+        return (jnp.asarray(np.asarray(a, np.float64).reshape(-1, 3)[rows]) for a in arrays)
 
     def path_centers(self, xs, base_z) -> np.ndarray:
         """[M, S, 3] m: the spheres' centres at each of M poses xs [M, 10] (padded to the instance's most
         waypoints, so one compilation serves every tool-path)."""
         xs = np.asarray(xs, np.float64)
-        return np.asarray(self._path_centers(jnp.asarray(xs[self._rows(len(xs))]), base_z))[: len(xs)]
+        padded = jnp.asarray(xs[padded_rows(len(xs), self.reach_count)])
+        return np.asarray(self._path_centers(padded, base_z))[: len(xs)]
 
     def solve_step(self, x0, lower, upper, params) -> Solution:
         """One start x0 at `params`' waypoint, joint motion measured from `params.q_prev`."""

@@ -67,8 +67,9 @@ from fpjax.planning.steps import FEASIBLE, PathSolution, StepSolver, feasible
 @dataclass(frozen=True)
 class Placement:
     x: np.ndarray  # [10] the first waypoint's solution
-    path: object  # Solution [M] of the whole tool-path from that base (None when none was found)
-    found: bool
+    path: object  # Solution [M] of the tool-path from that base (None when none was found)
+    found: bool  # the first waypoint is placed; `path` may lay only part of the tool-path (see `place`): it is
+    # whole when its largest violation is within FEASIBLE
     candidates_tried: int
     how: str = "serial"  # "previous", "candidates", "search" (the batched check's a, b, c) or "serial"
 

@@ -402,11 +402,8 @@ class BasePlacer:
         params = self.solver.params(wp[0], nm[0], dr[0], q_prev, base_prev, base_z, others)
         ws = self.problem.scene.workspace  # [2, 2]: x and y bounds of a base
 
-        def inside(bases):  # every candidate inside the workspace, as the solver's box keeps it
-            bases = np.array(bases, np.float64)
-            if mobile:
-                bases[:, :2] = np.clip(bases[:, :2], ws[:, 0], ws[:, 1])
-            return bases
+        def inside(bases):
+            return inside_workspace(bases, ws) if mobile else np.array(bases, np.float64)
 
         def check(bases, compactions=1):
             return self.checker(inside(bases), q_prev, wp, nm, dr, params, compactions)
@@ -564,6 +561,14 @@ class BasePlacer:
         if path is None:
             return Placement(np.asarray(x), None, False, tried)
         return Placement(np.asarray(path.x[0]), path, True, tried, how)
+
+
+def inside_workspace(bases, workspace) -> np.ndarray:
+    """[C, 3]: a copy of the bases [C, 3] with x and y clipped into `workspace` [2, 2] (the scene's x and y
+    bounds), as the solver's box keeps a base."""
+    bases = np.array(bases, np.float64).reshape(-1, N_BASE)
+    bases[:, :2] = np.clip(bases[:, :2], workspace[:, 0], workspace[:, 1])
+    return bases
 
 
 def complete_chains(got: PathCheck) -> np.ndarray:

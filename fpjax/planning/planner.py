@@ -41,6 +41,7 @@ from fpjax.planning.base import (
     arm_guesses,
     base_guess,
     complete_chains,
+    inside_workspace,
     local_bases,
     nearest_groups,
     ring_guesses,
@@ -473,7 +474,7 @@ class Planner:
             ws, placement = self.scene.workspace, self.config.placement
             centre = self.problem.scene.part_points[:, :2].mean(axis=0)
             more = local_bases(base, w[0], placement) + ring_guesses(centre, w.mean(axis=0), placement)
-            candidates += [np.array([*np.clip(b[:2], ws[:, 0], ws[:, 1]), b[2]]) for b in more]
+            candidates += list(inside_workspace(more, ws))
         candidates = np.array(candidates)
         distance = np.linalg.norm(candidates[:, :2] - base[:2], axis=1)
         index = np.array([max(bisect_right(js, t) - 1, 0) for t in window])  # j's waypoint at each step

@@ -4,7 +4,9 @@ tool-path), how its bases were placed; whole-tool-path checks of candidate bases
 check (planning/candidates.py) at batch sizes 1 to 256 against the same check one candidate at a time and
 against the serial solver's check (a first-waypoint solve and `solve_path`), with the waypoints each solves
 per second; and the per-step solve time of our jitted augmented-Lagrangian solver against scipy's SLSQP
-(the fmincon analogue) on the same per-step problems, same starts, same jitted functions and Jacobians.
+(the fmincon analogue) on the same per-step problems, same starts, same jitted functions and Jacobians;
+the transitions between tool-paths (seconds each, the whole plan with and without them) and the check of
+the motion.
 
     python benchmarks/stage2.py [--part dome|curved] [--robot URDF] [--allocation ALLOC.json] [--steps 100]
                                 [--batches 1,8,64,128,256] [--numerical-check]
@@ -195,6 +197,37 @@ def slsqp_solver(planner: Planner):
     return run
 
 
+def transitions_and_motion(plan, part, steps_seconds: float) -> None:
+    """The transitions' cost (planned twice: the first compiles the inverse kinematics) and the motion check's,
+    against the steps' (compiled)."""
+    from fpjax.planning.motion_check import check_motion, plan_motions
+    from fpjax.planning.transitions import plan_motion
+    from fpjax.planning.validate import PartModel, resolve
+
+    model = PartModel.of(part)
+    t0 = time.perf_counter()
+    plan.motion = plan_motion(plan, part, model=model)
+    t1 = time.perf_counter()
+    plan.motion = plan_motion(plan, part, model=model)
+    t2 = time.perf_counter()
+    motions = plan_motions(plan, resolve(plan, part)[0])
+    labels = list(part.instance.ids)
+    rep = check_motion(plan.robot, plan.base_z, motions, model, plan.motion.limits, labels)
+    t3 = time.perf_counter()
+    count = sum(1 for m in motions for a, b in zip(m.pieces, m.pieces[1:]) if a.kind == "laying" and b.kind != "laying")
+    print(
+        f"transitions: {count} in {t2 - t1:.2f} s ({(t2 - t1) / max(count, 1) * 1e3:.0f} ms each; first run "
+        f"{t1 - t0:.2f} s); the whole plan {steps_seconds:.1f} s without them, {steps_seconds + t2 - t1:.1f} s with"
+    )
+    w = rep["worst"]
+    print(
+        f"motion check: {rep['checked']['samples']} samples in {t3 - t2:.1f} s, feasible {rep['feasible']} "
+        f"({len(rep['violations'])} violations); worst part clearance {w['part_clearance']:.4f} m, AIRs "
+        f"{w.get('air_clearance', float('inf')):.3f} m, joint velocity {w['joint_velocity']:.3f} and acceleration "
+        f"{w['joint_acceleration']:.3f} of their limits"
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", default="dome", choices=["dome", "curved"])
@@ -213,7 +246,8 @@ def main(argv=None) -> int:
     t_scene = time.perf_counter() - t0
     first = planner.plan(airs, sequences)
     second = planner.plan(airs, sequences)  # the same plan again: compiled
-    report = validate_plan(plan_data(second, planner, airs, args.part, None, "benchmark"), part)
+    plan = plan_data(second, planner, airs, args.part, None, "benchmark")
+    report = validate_plan(plan, part)
     n_steps = len(second.waypoint_of)
     print(
         f"{args.part}, {len(airs)} AIRs of {robot.name}: {n_steps} steps, {second.placements} base placements, "
@@ -236,6 +270,7 @@ def main(argv=None) -> int:
     )
 
     print("bases placed by: " + ", ".join(f"{how} {n}" for how, n in sorted(second.placed_by.items())))
+    transitions_and_motion(plan, part, second.seconds["total"])
     candidate_rates(planner, second, [int(v) for v in args.batches.split(",")])
 
     problems = step_problems(planner, second, args.steps)

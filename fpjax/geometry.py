@@ -79,7 +79,18 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
     t = np.where(e_ok & ~a_ok, np.clip(f / safe_e, 0.0, 1.0), t)
     closest_p = p0 + s[..., None] * d1
     closest_q = q0 + t[..., None] * d2
-    return np.linalg.norm(closest_p - closest_q, axis=-1)
+    general = np.linalg.norm(closest_p - closest_q, axis=-1)
+    # Nearly parallel segments lose digits in s (hypothesis: two meeting at an end, 1e-7 rad apart, read
+    # 2.7e-9 m apart); every end's distance to the other segment is exact there, and never below the minimum.
+    ends = [_point_segment(p0, q0, d2, e), _point_segment(p1, q0, d2, e)]
+    ends += [_point_segment(q0, p0, d1, a), _point_segment(q1, p0, d1, a)]
+    return np.minimum(general, np.minimum.reduce(ends))
+
+
+def _point_segment(x, a, d, length2):
+    """[...]: distance from points x to segments a + t d, t in [0, 1] (length2 = |d|^2, 0 for a point)."""
+    t = np.clip(np.sum((x - a) * d, axis=-1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(x - (a + t[..., None] * d), axis=-1)
 
 
 def polyline_distance(p: np.ndarray, q: np.ndarray) -> float:

@@ -25,11 +25,14 @@ def add_plan_parsers(sub) -> None:
     p.add_argument(
         "--steps", type=whole_number(1), default=None, help="plan only the first N steps (a quick look; default: all)"
     )
+    p.add_argument("--no-motion", action="store_true", help="plan no transitions between tool-paths (the steps alone)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("-o", "--output", required=True, help="plan file to write (JSON)")
     p.set_defaults(run=cmd_plan)
 
-    v = sub.add_parser("validate", help="recompute every Stage 2 constraint of a plan; exit 1 on any violation")
+    v = sub.add_parser(
+        "validate", help="recompute every Stage 2 constraint of a plan and of its motion; exit 1 on any violation"
+    )
     v.add_argument("plan", metavar="PLAN.json")
     v.add_argument("--instance", help="the part, when not the one the plan names")
     v.add_argument("--all", action="store_true", help="list every violation (default: the first 20)")
@@ -93,12 +96,54 @@ def report_lines(report: dict, limit: int | None = 20) -> list[str]:
     if checked.get("complete") is False:
         done = checked["active_poses"]
         lines.append(f"partial plan: {checked['steps']} steps, {done} of the {checked['waypoints_due']} waypoints")
+    lines += motion_lines(report.get("motion"), limit)
     if not report["feasible"]:
         lines.append("NOT feasible")
     elif checked.get("complete") is False:
         lines.append("feasible so far: every constraint holds on the steps planned (not a whole plan)")
     else:
         lines.append("feasible: every constraint holds")
+    return lines
+
+
+def motion_lines(motion: dict | None, limit: int | None = 20) -> list[str]:
+    """The motion check's part of a report (motion_check.check_motion), in words."""
+    if motion is None:
+        return ["motion: not planned (no transitions between tool-paths: the steps alone were checked)"]
+    c = motion["checked"]
+    lines = [
+        f"motion: {c['samples']} samples to {c['end']:.1f} s (at most {c['least_spacing'] * 1e3:.1f} ms apart where fastest), worst values:"
+    ]
+    for name, value in motion["worst"].items():
+        lines.append(f"  {name:26s} {value: .6g}")
+    bad = motion["violations"]
+    if bad:
+        lines.append(f"{len(bad)} motion violation{'s' if len(bad) > 1 else ''}:")
+        for row in bad[: limit or len(bad)]:
+            if row["constraint"] == "transition_time":
+                lines.append(
+                    f"  AIR {row['air']} after {row['after']} before {row['before']}: its transition needs "
+                    f"{row['value']:.2f} s, has {row['bound']:.2f} s (a wait of {row['wait']:.2f} s would fit it)"
+                )
+                continue
+            if row["constraint"] == "continuity":
+                lines.append(
+                    f"  {row['time']:.3f} s AIR {row['air']} ({row['doing']}): jumps by {row['value']:.6g} "
+                    "(a piece starts away from where the one before ended)"
+                )
+                continue
+            other = f" and AIR {row['other_air']}" if "other_air" in row else ""
+            lines.append(
+                f"  {row['from']:.3f}-{row['to']:.3f} s AIR {row['air']}{other} ({row['doing']}): {row['constraint']} = "
+                f"{row['value']:.6g} (bound {row['bound']:g}) at {row['time']:.3f} s"
+            )
+        if limit and len(bad) > limit:
+            lines.append(f"  ... and {len(bad) - limit} more (--all lists them)")
+    if "shifted_makespan" in motion:
+        lines.append(
+            f"with those waits the makespan would be {motion['shifted_makespan']:.1f} s instead of "
+            f"{motion['makespan']:.1f} s (the schedule shifted: plan it again with longer transition times)"
+        )
     return lines
 
 
@@ -109,8 +154,10 @@ def cmd_plan(args) -> int:
     from fpjax.files import read_json
     from fpjax.kinematics.robots import load_robot
     from fpjax.plan_file import save_plan
+    from fpjax.planning.motion_check import validate_all
     from fpjax.planning.planner import Planner, plan_data
-    from fpjax.planning.validate import validate_plan
+    from fpjax.planning.transitions import plan_motion
+    from fpjax.planning.validate import PartModel
     from fpjax.progress import Progress
 
     data = read_json(args.allocation)
@@ -141,7 +188,11 @@ def cmd_plan(args) -> int:
         result, planner, alloc["airs"], str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}"
     )
     t1 = time.perf_counter()
-    report = validate_plan(plan, part, args.output)
+    model = PartModel.of(part)
+    if not args.no_motion and args.steps is None:
+        plan.motion = plan_motion(plan, part, model=model)
+    t2 = time.perf_counter()
+    report = validate_all(plan, part, args.output, model)
     report["unreached"] = [dict(f) for f in result.failures]
     report["feasible"] = report["feasible"] and not report["unreached"]
     plan.report = report  # no timings in the file: the same seed writes the same file
@@ -151,8 +202,8 @@ def cmd_plan(args) -> int:
         f"{len(plan.times)} steps{f' (the first {args.steps} only)' if args.steps else ''}, {result.base_moves} base "
         f"moves; planned in {t1 - t0:.1f} s "
         f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
-        f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), validated in "
-        f"{time.perf_counter() - t1:.1f} s"
+        f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), "
+        f"transitions in {t2 - t1:.1f} s, validated in {time.perf_counter() - t2:.1f} s"
     )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")
@@ -162,11 +213,11 @@ def cmd_plan(args) -> int:
 def cmd_validate(args) -> int:
     import fpjax.kinematics  # noqa: F401  (float64)
     from fpjax.plan_file import load_plan
-    from fpjax.planning.validate import validate_plan
+    from fpjax.planning.motion_check import validate_all
 
     plan = load_plan(args.plan)
     part = open_named_part(plan.instance, plan.instance_file, args.plan, args.instance)
-    report = validate_plan(plan, part, args.plan)
+    report = validate_all(plan, part, args.plan)
     print(f"{args.plan}: {len(plan.times)} steps, {len(plan.airs)} AIRs")
     print("\n".join(report_lines(report, None if args.all else 20)))
     return 0 if report["feasible"] else 1

@@ -1,7 +1,9 @@
-"""`fpjax-plan/2` files (FORMATS.md): Stage 2's poses per step, self-contained, with the validator's report."""
+"""`fpjax-plan/3` files (FORMATS.md): Stage 2's poses per step and every AIR's moves between tool-paths,
+self-contained, with the validator's report. Version 2 files (no moves) are read too."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -15,8 +17,19 @@ from fpjax.files import check_keys, integer, number, numbers, read_json, text, w
 from fpjax.instance_file import check_format
 from fpjax.kinematics.robots import Robot, robot_from_urdf
 from fpjax.kinematics.sphere_file import parse_spheres, spheres_to_dict
+from fpjax.planning.motion import MOVES, MotionLimits, MoveData
 
-FORMAT = "fpjax-plan/2"
+FORMAT = "fpjax-plan/3"
+READS = ("fpjax-plan/2", FORMAT)  # a version 2 plan has no `motion`
+TIME_TOLERANCE = 1e-9  # s: a move may start this much before the one before it ends
+
+
+@dataclass(frozen=True)
+class PlanMotion:
+    """The moves of every AIR between its tool-paths (planning/motion.py), with the limits they were timed by."""
+
+    limits: MotionLimits
+    moves: tuple[tuple[MoveData, ...], ...]  # per AIR, in time order
 
 
 @dataclass
@@ -36,6 +49,7 @@ class PlanData:
     joints: np.ndarray  # [T, n, 6]
     waypoints: list[list[str | None]]  # [T][n] "ID/m" of active AIRs
     report: dict | None
+    motion: PlanMotion | None = None
 
 
 def plan_to_json(plan: PlanData) -> dict:
@@ -72,6 +86,14 @@ def plan_to_json(plan: PlanData) -> dict:
     out["sequences"] = [list(seq) for seq in plan.sequences]
     out["robots"] = robots
     out["steps"] = steps
+    if plan.motion is not None:
+        out["motion"] = {
+            "limits": plan.motion.limits.to_json(),
+            "moves": [
+                [{"kind": m.kind, "t0": m.t0, "t1": m.t1, "from": list(m.a), "to": list(m.b)} for m in moves]
+                for moves in plan.motion.moves
+            ],
+        }
     if plan.report is not None:
         out["report"] = plan.report
     return out
@@ -135,9 +157,13 @@ def parse_plan(data: Any, file: str) -> PlanData:
         file,
         "",
         ("format", "instance", "allocation", "airs", "sequences", "robots", "steps"),
-        ("instance_file", "report"),
+        ("instance_file", "report", "motion"),
     )
-    check_format(data, file, FORMAT)
+    if data.get("format") in READS[:-1]:
+        if "motion" in data:
+            raise InputError(file, "motion", f"a {data['format']} plan has none (it came with {FORMAT})")
+    else:
+        check_format(data, file, FORMAT)
     for key in ("instance", "allocation") + (("instance_file",) if "instance_file" in data else ()):
         text(data[key], file, key)
     airs = parse_airs(data["airs"], file)
@@ -189,7 +215,47 @@ def parse_plan(data: Any, file: str) -> PlanData:
         joints,
         waypoints,
         data.get("report"),
+        _motion(data["motion"], n, dof, file) if "motion" in data else None,
     )
+
+
+def _motion(data: Any, n: int, dof: int, file: str) -> PlanMotion:
+    """The `motion` object: its limits (every MotionLimits field, numbers; `carry` null or one per joint) and
+    per AIR its moves (a known kind, 0 <= t0 <= t1, configurations of 3 + dof numbers), in time order."""
+    fields = tuple(f.name for f in dataclasses.fields(MotionLimits))
+    check_keys(data, file, "motion", ("limits", "moves"))
+    raw = check_keys(data["limits"], file, "motion.limits", fields)
+    values = {}
+    for key in fields:
+        if key == "carry":
+            carry = raw[key]
+            values[key] = None if carry is None else tuple(numbers(carry, dof, file, "motion.limits.carry"))
+            continue
+        lift = key == "lift"  # 0: no rise; every other limit or length above 0
+        values[key] = number(raw[key], file, f"motion.limits.{key}", minimum=0.0 if lift else None, positive=not lift)
+    moves = data["moves"]
+    if not isinstance(moves, list) or len(moves) != n:
+        raise InputError(file, "motion.moves", f"expected one list of moves per AIR ({n})", moves)
+    out = []
+    for i, air in enumerate(moves):
+        at = key_path("motion.moves", i)
+        if not isinstance(air, list):
+            raise InputError(file, at, "expected a list of moves", air)
+        rows, last = [], -np.inf
+        for j, move in enumerate(air):
+            where = key_path(at, j)
+            check_keys(move, file, where, ("kind", "t0", "t1", "from", "to"))
+            if move["kind"] not in MOVES:
+                raise InputError(file, f"{where}.kind", f"unknown (known: {', '.join(MOVES)})", move["kind"])
+            t0, t1 = number(move["t0"], file, f"{where}.t0"), number(move["t1"], file, f"{where}.t1")
+            if not 0 <= t0 <= t1 or t0 < last - TIME_TOLERANCE:  # sums of durations round
+                raise InputError(file, f"{where}.t0", "expected 0 <= t0 <= t1, after the AIR's move before", [t0, t1])
+            a = numbers(move["from"], 3 + dof, file, f"{where}.from")
+            b = numbers(move["to"], 3 + dof, file, f"{where}.to")
+            rows.append(MoveData(move["kind"], t0, t1, tuple(a), tuple(b)))
+            last = t1
+        out.append(tuple(rows))
+    return PlanMotion(MotionLimits(**values), tuple(out))
 
 
 def load_plan(path: str | os.PathLike) -> PlanData:

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 # a point's distance is its nearest vertex's distance minus the longest edge.
 MAX_EDGE = 0.05  # m
 _CHUNK = 200_000  # point-triangle pairs measured at once
+POINTS_AT_ONCE = 256  # points whose candidate triangles are gathered at once
 
 
 def closest_points(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -142,7 +143,15 @@ class Surface:
         return out
 
     def _exact(self, points: np.ndarray, bound: np.ndarray) -> np.ndarray:
-        """[K]: the distance from each point to its nearest triangle, which lies within `bound` [K]."""
+        """[K]: the distance from each point to its nearest triangle, which lies within `bound` [K]
+        (POINTS_AT_ONCE points at a time: a point deep inside a solid has many triangles within its bound)."""
+        if len(points) > POINTS_AT_ONCE:
+            return np.concatenate(
+                [
+                    self._exact(points[i : i + POINTS_AT_ONCE], bound[i : i + POINTS_AT_ONCE])
+                    for i in range(0, len(points), POINTS_AT_ONCE)
+                ]
+            )
         groups = self._centroid_tree.query_ball_point(points, bound + self.reach + 1e-12)
         rows = np.repeat(np.arange(len(points)), [len(g) for g in groups])
         faces = np.concatenate([np.asarray(g, dtype=np.int64) for g in groups]) if len(rows) else np.zeros(0, int)

@@ -125,3 +125,28 @@ def mesh_distance(p: np.ndarray, triangles: np.ndarray) -> float:
     edge = np.linalg.norm(triangles - np.roll(triangles, 1, axis=1), axis=-1).max(axis=1)
     near = corner - edge <= corner.min()
     return min(point_triangle_distance(p, t) for t in triangles[near])
+
+
+def search_joints(robot, base, base_z, triangles, want, seed, other=None):
+    """Joints within 95 % of the limits, on a base pose [3] at height base_z, where `want(self clearance,
+    floor clearance)` holds (the reference's kinematics), every sphere but the base's keeps 5 cm off the
+    part's triangles (brute force) and, given another AIR's sphere centres `other` [S, 3], 5 cm off those.
+    Returns (joints, self clearance, floor clearance)."""
+    names = np.array(robot.spheres.link_names)
+    held, r, pairs = names != "base_top", robot.spheres.radii, robot.spheres.self_pairs
+    rng = np.random.default_rng(seed)
+    for _ in range(5000):
+        q = rng.uniform(0.95 * robot.lower, 0.95 * robot.upper)
+        c = sphere_centers(robot, base, base_z, q)
+        self_gap = np.min(np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]])
+        floor = np.min(c[held, 2] - r[held])
+        if not want(self_gap, floor):
+            continue
+        if (
+            other is not None
+            and np.min(np.linalg.norm(c[:, None] - other[None], axis=-1) - r[:, None] - r[None]) < 0.05
+        ):
+            continue
+        if min(mesh_distance(p, triangles) - rr for p, rr in zip(c[held], r[held])) > 0.05:
+            return q, self_gap, floor
+    raise AssertionError("no such pose in 5000 samples")

@@ -18,6 +18,7 @@ from tests.plan_edits import (
     edited,
     mesh_distance,
     rotation_about,
+    search_joints,
     set_pose,
     solve_frame,
     sphere_centers,
@@ -118,23 +119,8 @@ def _search_pose(plan, triangles, seed, want):
     """Joints within the limits for AIR 1's start base where `want(self, floor)` holds for the pose's
     smallest self clearance and floor clearance, and every other clearance keeps 5 cm (reference)."""
     robot = plan.robot
-    base, z = plan.bases[START, 1], plan.base_z[1]
-    names = np.array(robot.spheres.link_names)
-    on_part, not_base, r = (names != "roller") & (names != "base_top"), names != "base_top", robot.spheres.radii
     other = sphere_centers(robot, plan.bases[START, 0], plan.base_z[0], plan.joints[START, 0])
-    pairs = robot.spheres.self_pairs
-    rng = np.random.default_rng(seed)
-    for _ in range(5000):
-        q = rng.uniform(0.95 * robot.lower, 0.95 * robot.upper)
-        c = sphere_centers(robot, base, z, q)
-        self_gap = np.min(np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]])
-        floor = np.min(c[not_base, 2] - r[not_base])
-        air = np.min(np.linalg.norm(c[:, None] - other[None], axis=-1) - r[:, None] - r[None])
-        if not want(self_gap, floor) or air < 0.05:
-            continue
-        if min(mesh_distance(p, triangles) - rr for p, rr in zip(c[on_part], r[on_part])) > 0.05:
-            return q, self_gap, floor
-    raise AssertionError("no such pose in 5000 samples")
+    return search_joints(robot, plan.bases[START, 1], plan.base_z[1], triangles, want, seed, other)
 
 
 def test_a_folded_arm_is_a_self_collision(feasible):

@@ -38,6 +38,12 @@ class Robot:
     base_size: tuple[float, float, float]  # m: x, y, height below base_top
     visuals: dict[str, list[Shape]]
     source: str  # where it was read from
+    velocity: tuple[float | None, ...] = ()  # rad/s per joint: the URDF's <limit velocity>, None where absent
+
+    def joint_velocity(self, default: float) -> np.ndarray:
+        """[dof] rad/s: each joint's velocity limit, `default` where the URDF gives none (or 0)."""
+        given = list(self.velocity) + [None] * (self.chain.dof - len(self.velocity))
+        return np.array([default if v is None else v for v in given[: self.chain.dof]], dtype=np.float64)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -100,6 +106,7 @@ def robot_from_urdf(text: str, sphere_model: SphereModel, source: str = "<urdf>"
         base_size=tuple(float(v) for v in base.size),
         visuals=model.visuals,
         source=source,
+        velocity=model.velocity,
     )
 
 

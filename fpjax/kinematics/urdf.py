@@ -39,6 +39,16 @@ class UrdfModel:
     chain: Chain
     visuals: dict[str, list[Shape]] = field(default_factory=dict)
     collisions: dict[str, list[Shape]] = field(default_factory=dict)
+    velocity: tuple[float | None, ...] = ()  # per movable joint, its <limit velocity> (rad/s or m/s), None if absent
+
+
+def _velocity(file: str, key: str, limit) -> float | None:
+    """A joint's <limit velocity> (None when there is no limit element, no velocity, or 0: unknown)."""
+    value = None if limit is None else limit.get("velocity")
+    speed = _floats(file, f"{key}.limit.velocity", value, 1, (0.0,))[0]
+    if speed < 0:
+        raise InputError(file, f"{key}.limit.velocity", "expected a number >= 0", value)
+    return speed if speed > 0 else None
 
 
 def _floats(file: str, key: str, text: str | None, count: int, default: tuple[float, ...]) -> tuple[float, ...]:
@@ -154,6 +164,7 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
     path.reverse()
 
     link_names, joint_names, types, origins, axes, lower, upper = [root], [], [], [], [], [], []
+    velocity: list[float | None] = []
     for joint in path:
         name = joint.get("name")
         key = f"joint '{name}'"
@@ -168,16 +179,17 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
         lo, hi = 0.0, 0.0
         if kind == "continuous":
             lo, hi = -math.inf, math.inf
+            velocity.append(_velocity(file, key, joint.find("limit")))
         elif kind in ("revolute", "prismatic"):
             limit = joint.find("limit")
             if limit is None:
                 raise InputError(file, key, f"a {kind} joint needs <limit lower=... upper=...>")
             lo = _floats(file, f"{key}.limit.lower", limit.get("lower"), 1, (0.0,))[0]
             hi = _floats(file, f"{key}.limit.upper", limit.get("upper"), 1, (0.0,))[0]
-            for attribute in ("velocity", "effort"):  # not used yet, but a present one must be a number >= 0
-                value = limit.get(attribute)
-                if _floats(file, f"{key}.limit.{attribute}", value, 1, (0.0,))[0] < 0:
-                    raise InputError(file, f"{key}.limit.{attribute}", "expected a number >= 0", value)
+            effort = limit.get("effort")  # not used, but a present one must be a number >= 0
+            if _floats(file, f"{key}.limit.effort", effort, 1, (0.0,))[0] < 0:
+                raise InputError(file, f"{key}.limit.effort", "expected a number >= 0", effort)
+            velocity.append(_velocity(file, key, limit))
             if lo > hi:
                 raise InputError(file, f"{key}.limit", "lower above upper", [lo, hi])
         link_names.append(joint.find("child").get("link"))
@@ -190,7 +202,7 @@ def parse_urdf(text: str, file: str = "<urdf>", root: str = "base_top", tip: str
     chain = make_chain(link_names, joint_names, types, np.array(origins).reshape(-1, 4, 4), axes, lower, upper)
     visuals = {n: _shapes(file, f"link '{n}'", links[n], "visual") for n in link_names}
     collisions = {n: _shapes(file, f"link '{n}'", links[n], "collision") for n in link_names}
-    return UrdfModel(robot.get("name", ""), chain, visuals, collisions)
+    return UrdfModel(robot.get("name", ""), chain, visuals, collisions, tuple(velocity))
 
 
 def load_urdf(path, root: str = "base_top", tip: str = "roller") -> UrdfModel:

@@ -26,11 +26,15 @@ class Due:
     time: float
 
 
-def schedule_visits(waypoints: list[np.ndarray], prerequisites: list[list[int]], layer: list[int], airs, sequences):
+def schedule_visits(
+    waypoints: list[np.ndarray], prerequisites: list[list[int]], layer: list[int], airs, sequences, waits=None
+):
     """Per AIR, the waypoints it executes in order with their times (MODEL.md's schedule: release, start,
     finish; waypoint m of tool-path k at start_k + arc length to m / v_i). `waypoints[k]` [M_k, 3],
     `prerequisites[k]` the rows laid before k, `layer[k]` its layer, `sequences[i]` AIR i's rows in order
-    (layer by layer). Returns [n][...] lists of Due."""
+    (layer by layer); `waits` {k: s}: a wait added before row k's start (the schedule shifted so). Returns
+    [n][...] lists of Due."""
+    waits = waits or {}
     finish: dict[int, float] = {}
     free = [0.0] * len(airs)
     start: dict[int, float] = {}
@@ -43,7 +47,7 @@ def schedule_visits(waypoints: list[np.ndarray], prerequisites: list[list[int]],
                     continue
                 length = float(arc_lengths(waypoints[k])[-1])
                 release = max((finish[j] for j in prerequisites[k]), default=0.0)
-                start[k] = max(free[i] + airs[i].transition_time, release)
+                start[k] = max(free[i] + airs[i].transition_time, release) + waits.get(k, 0.0)
                 finish[k] = start[k] + length / airs[i].speed
                 free[i] = finish[k]
     out = []

@@ -1,0 +1,335 @@
+"""The motion check: a plan's continuous motion (planning/motion.py) sampled densely and measured by the
+validator's own kinematics and geometry (validate.py), every instant, not only at the steps.
+
+Samples (`samples`): every `sample_time` s from 0 to the last move's end, each interval divided further
+where a sphere would travel more than `sample_travel` (MODEL.md: 10 ms and 5 mm). At each sample, for every
+AIR: joint limits; joint velocity and acceleration against their limits, and the base's speed, yaw rate and
+accelerations; self, inter-AIR, part, obstacle, floor and fixture clearances. The roller's spheres are held
+against the part too, except while it lays a tool-path, retracts from it or approaches it (it presses on
+the part, or leaves or meets it along the normal). Per AIR, over its pieces: a piece that starts away from
+where the one before ended (`continuity`), and a transition whose moves need more time than they have
+(`transition_time`, with the wait that would fit it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from fpjax.planning.execution import schedule_visits
+from fpjax.planning.motion import KINDS, ON_PART, AirMotion, MotionLimits, air_visits, assemble
+from fpjax.planning.validate import (
+    CONSTRAINTS,
+    PartModel,
+    _box_polygons,
+    link_transforms,
+    polygon_clearances,
+    resolve,
+    validate_plan,
+)
+
+ANCHOR = 10  # samples: the part's exact clearance at every ANCHOR-th one, bounded in between (`_part_clearances`)
+MAX_DIVISION = 64  # an interval of the coarse grid is divided at most this many times (`samples`)
+JUMP = 1e-9  # m and rad: a piece starts where the one before it ended, within this (`continuity`)
+CHUNK = 4096  # samples measured at once (memory: CHUNK x AIRs x spheres x AIRs x spheres floats)
+MOTION_CONSTRAINTS = (
+    "joint_limit_margin",
+    "joint_velocity",
+    "joint_acceleration",
+    "base_speed",
+    "base_acceleration",
+    "yaw_rate",
+    "yaw_acceleration",
+    *CONSTRAINTS[CONSTRAINTS.index("self_clearance") : CONSTRAINTS.index("fixture_clearance") + 1],  # the steps'
+    "transition_time",
+    "continuity",
+)
+RATIOS = ("joint_velocity", "joint_acceleration", "base_speed", "base_acceleration", "yaw_rate", "yaw_acceleration")
+RATIO_TOLERANCE = 1e-6  # a ratio to its limit counts as over it beyond 1 + this (ruckig's own rounding)
+
+
+def samples(motions: list[AirMotion], limits: MotionLimits, robot, base_z):
+    """The samples, CHUNK intervals at a time: from 0 to the last piece's end every `sample_time` s, each
+    interval in which a sphere travels more than `sample_travel` m divided by the ratio (travel is near
+    linear over 10 ms), at most MAX_DIVISION times (more is a jump: `continuity` reports it). Yields (times
+    [K], the samples' `_centers`)."""
+    end = max((m.pieces[-1].t1 for m in motions if m.pieces), default=0.0)
+    coarse = np.linspace(0.0, end, max(int(np.ceil(end / limits.sample_time)) + 1, 2))
+    for start in range(0, len(coarse) - 1, CHUNK):
+        t = coarse[start : start + CHUNK + 1]  # the next chunk's first sample closes this one
+        got = _centers(robot, base_z, motions, t)
+        travel = np.linalg.norm(np.diff(got[0], axis=0), axis=-1).max(axis=(1, 2))  # [K - 1]
+        parts = np.clip(np.ceil(travel / limits.sample_travel), 1, MAX_DIVISION).astype(int)
+        if parts.max() > 1:
+            steps = np.repeat(np.diff(t) / parts, parts)
+            t = np.concatenate([[t[0]], t[0] + np.cumsum(steps)])
+            t[-1] = coarse[min(start + CHUNK, len(coarse) - 1)]
+            got = _centers(robot, base_z, motions, t)
+        last = start + CHUNK >= len(coarse) - 1
+        keep = slice(None) if last else slice(0, -1)
+        yield t[keep], tuple(g[keep] for g in got)
+
+
+def continuity(motion: AirMotion) -> list[dict]:
+    """Where an AIR's piece does not start where the one before it ended (a jump: the yaw by whole turns
+    aside): {"constraint": "continuity", "time", "value": the largest coordinate's jump, "bound": JUMP}."""
+    rows = []
+    for before, piece in zip(motion.pieces, motion.pieces[1:]):
+        jump = np.abs(np.asarray(piece.a) - np.asarray(before.b))
+        jump[2] = abs(np.arctan2(np.sin(jump[2]), np.cos(jump[2])))
+        if jump.max() > JUMP:
+            rows.append({"constraint": "continuity", "time": piece.t0, "value": float(jump.max()), "bound": JUMP})
+    return rows
+
+
+def _centers(robot, base_z, motions, t):
+    """At times t [K]: the spheres' centres [K, n, S, 3], configurations, velocities, accelerations [K, n, 9]
+    and the kinds' indices in KINDS [K, n]."""
+    evaluated = [m.evaluate(t) for m in motions]
+    c = np.stack([e[0] for e in evaluated], axis=1)
+    v = np.stack([e[1] for e in evaluated], axis=1)
+    a = np.stack([e[2] for e in evaluated], axis=1)
+    kind = np.stack([e[3] for e in evaluated], axis=1)
+    sp = robot.spheres
+    tf = link_transforms(robot.chain, c[..., 3:], c[..., :3], np.broadcast_to(base_z, c.shape[:2]))
+    t_s = tf[..., sp.link, :, :]
+    centers = np.einsum("knsij,sj->knsi", t_s[..., :3, :3], sp.centers) + t_s[..., :3, 3]
+    return centers, c, v, a, kind
+
+
+def check_motion(
+    robot,
+    base_z: np.ndarray,
+    motions: list[AirMotion],
+    model: PartModel,
+    limits: MotionLimits,
+    labels: list[str] | None = None,
+) -> dict:
+    """The motion report: {"feasible", "worst" per constraint, "violations": one row per constraint, AIR (and
+    other AIR) and stretch of consecutive failing samples, at its worst sample, "checked"}. Clearances are
+    bounded by 0, ratios to a limit by 1, joint-limit margins by 0; a transition whose moves need more time
+    than they have is a `transition_time` row (`transition_times`)."""
+    n = len(motions)
+    sp = robot.spheres
+    names = np.array(sp.link_names)
+    radii = sp.radii
+    roller, not_base = names == "roller", names != "base_top"
+    velocity = robot.joint_velocity(limits.joint_velocity)
+    worst: dict[str, float] = {}
+    failing: dict[tuple, list] = {}  # (constraint, air, other) -> [(time, value, bound, sample)]
+    count, spacing, fixture = 0, np.inf, {}
+
+    def take(name, values, bound, kind, t):
+        """values [K, n] (or [K, n, n] for pairs) against `bound`: at most (kind "max") or at least ("min")."""
+        better = np.max if kind == "max" else np.min
+        got = float(better(values)) if values.size else None
+        if got is not None and np.isfinite(got):
+            worst[name] = got if name not in worst else (max if kind == "max" else min)(worst[name], got)
+        bad = values > bound if kind == "max" else values < bound
+        for index in np.argwhere(bad):
+            s, i = int(index[0]), int(index[1])
+            other = int(index[2]) if values.ndim == 3 else None
+            if other is not None and other <= i:
+                continue
+            failing.setdefault((name, i, other), []).append(
+                (float(t[s]), float(values[tuple(index)]), bound, count + s)
+            )
+
+    for t, (centers, c, v, a, kind) in samples(motions, limits, robot, base_z):
+        K = len(t)
+        if K > 1:
+            spacing = min(spacing, float(np.min(np.diff(t))))
+        take(
+            "joint_limit_margin",
+            np.min(np.minimum(c[..., 3:] - robot.lower, robot.upper - c[..., 3:]), -1),
+            0.0,
+            "min",
+            t,
+        )
+        take("joint_velocity", np.max(np.abs(v[..., 3:]) / velocity, -1), 1 + RATIO_TOLERANCE, "max", t)
+        take(
+            "joint_acceleration",
+            np.max(np.abs(a[..., 3:]), -1) / limits.joint_acceleration,
+            1 + RATIO_TOLERANCE,
+            "max",
+            t,
+        )
+        take("base_speed", np.hypot(v[..., 0], v[..., 1]) / limits.base_speed, 1 + RATIO_TOLERANCE, "max", t)
+        take(
+            "base_acceleration",
+            np.hypot(a[..., 0], a[..., 1]) / limits.base_acceleration,
+            1 + RATIO_TOLERANCE,
+            "max",
+            t,
+        )
+        take("yaw_rate", np.abs(v[..., 2]) / limits.yaw_rate, 1 + RATIO_TOLERANCE, "max", t)
+        take("yaw_acceleration", np.abs(a[..., 2]) / limits.yaw_acceleration, 1 + RATIO_TOLERANCE, "max", t)
+        pairs = sp.self_pairs
+        if len(pairs):
+            gap = np.linalg.norm(centers[..., pairs[:, 0], :] - centers[..., pairs[:, 1], :], axis=-1)
+            take("self_clearance", np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], -1), 0.0, "min", t)
+        # The part: every sphere but the base's; the roller's only where it neither lays, retracts nor approaches.
+        on_part = np.isin(kind, [KINDS.index(k) for k in ON_PART])  # [K, n]
+        held = not_base[None, None, :] & ~(roller[None, None, :] & on_part[..., None])  # [K, n, S]
+        take(
+            "part_clearance", _part_clearances(model, centers, radii, held, worst.get("part_clearance")), 0.0, "min", t
+        )
+        if len(model.obstacles):
+            dist, _ = cKDTree(model.obstacles).query(centers.reshape(-1, 3))
+            take("obstacle_clearance", (dist.reshape(K, n, -1) - radii).min(-1), 0.0, "min", t)
+        take("floor_clearance", np.min(centers[..., not_base, 2] - radii[not_base], -1), 0.0, "min", t)
+        # The base stands still most of the time: each distinct pose measured once.
+        poses, inverse = np.unique(c[..., :3].reshape(-1, 3), axis=0, return_inverse=True)
+        new = [p for p in map(tuple, poses) if p not in fixture]
+        if new:
+            got = polygon_clearances(_box_polygons(np.array(new), robot.base_size), model.hull)
+            fixture.update(zip(new, got))
+        take(
+            "fixture_clearance",
+            np.array([fixture[tuple(p)] for p in poses])[inverse.reshape(-1)].reshape(K, n),
+            0.0,
+            "min",
+            t,
+        )
+        if n > 1:
+            air = np.full((K, n, n), np.inf)
+            for i in range(n):
+                for j in range(i + 1, n):
+                    gap = np.linalg.norm(centers[:, i, :, None] - centers[:, j, None], axis=-1) - radii[:, None] - radii
+                    air[:, i, j] = air[:, j, i] = gap.min(axis=(1, 2))
+            take("air_clearance", air, 0.0, "min", t)
+        count += K
+        end = float(t[-1])
+
+    violations = []
+    for (name, i, other), hits in failing.items():
+        # One row per stretch of consecutive failing samples, at its worst value.
+        stretch = [hits[0]]
+        for hit in hits[1:] + [None]:
+            if hit is not None and hit[3] == stretch[-1][3] + 1:
+                stretch.append(hit)
+                continue
+            pick = (max if name in RATIOS else min)(stretch, key=lambda h: h[1])
+            row = {"time": pick[0], "from": stretch[0][0], "to": stretch[-1][0], "air": i, "constraint": name}
+            row.update({"value": pick[1], "bound": pick[2]})
+            if other is not None:
+                row["other_air"] = other
+            row["doing"] = _doing(motions[i], pick[0], labels)
+            violations.append(row)
+            stretch = [hit] if hit is not None else []
+    for i, motion in enumerate(motions):
+        for row in continuity(motion):
+            worst["continuity"] = max(worst.get("continuity", 0.0), row["value"])
+            violations.append({"air": i, **row, "doing": _doing(motion, row["time"], labels)})
+        for row in transition_times(motion, labels):
+            worst["transition_time"] = max(worst.get("transition_time", 0.0), row["value"] - row["bound"])
+            violations.append({"air": i, **row})
+    violations.sort(key=lambda r: (r.get("time", -1.0), r["air"], MOTION_CONSTRAINTS.index(r["constraint"])))
+    ordered = {k: float(worst[k]) for k in MOTION_CONSTRAINTS if k in worst}
+    checked = {"samples": count, "least_spacing": spacing if np.isfinite(spacing) else 0.0, "end": end}
+    return {"feasible": not violations, "worst": ordered, "violations": violations, "checked": checked}
+
+
+def transition_times(motion: AirMotion, labels=None) -> list[dict]:
+    """The transitions (the moves between two layings, or before the first, or after the last) that need more
+    time than they are given: {"constraint": "transition_time", "value": the time their moves need at the
+    limits, "bound": the time they have, "wait": the difference, "after", "before": the tool-paths' labels or
+    None}."""
+    rows, moves, after = [], [], None
+
+    def close(before):
+        if moves and any(m.speedup > 1 + 1e-12 for m in moves):
+            needed, span = sum(m.needed for m in moves), sum(m.t1 - m.t0 for m in moves)
+            row = {"constraint": "transition_time", "value": needed, "bound": span, "wait": needed - span}
+            rows.append({**row, "time": moves[0].t0, "after": _label(after, labels), "before": _label(before, labels)})
+
+    for piece in motion.pieces:
+        if piece.kind == "laying":
+            close(piece.path)
+            moves, after = [], piece.path
+        else:
+            moves.append(piece)
+    close(None)
+    return rows
+
+
+def _label(k, labels):
+    return None if k is None else (labels[k] if labels else k)
+
+
+def _part_clearances(model: PartModel, centers, radii, held, least) -> np.ndarray:
+    """[K, n]: each sample's least clearance from the part over the spheres `held` [K, n, S] (inf: none).
+    Exact every ANCHOR-th sample; in between, first the anchor's clearance less how far the sphere has moved
+    since (a lower bound), then exact where that bound falls below 0 or below `least`, the least found so far:
+    every negative value, and the least, are exact."""
+    K, n, S = held.shape
+    out = np.full((K, n, S), np.inf)
+    anchor = (np.arange(K) // ANCHOR) * ANCHOR
+    first = held & (np.arange(K) == anchor)[:, None, None]
+    where = np.nonzero(first)
+    if len(where[0]):
+        out[where] = model.surface.clearances(centers[where], radii[where[2]])
+    moved = np.linalg.norm(centers - centers[anchor], axis=-1)
+    bound = np.where(held[anchor], out[anchor], np.inf) - moved
+    threshold = float(out[where].min()) if len(where[0]) else np.inf
+    threshold = max(0.0, threshold if least is None else min(threshold, least))
+    need = held & ~first & (bound <= threshold + 1e-12)
+    lower = np.where(held & ~first, bound, out)
+    where = np.nonzero(need)
+    if len(where[0]):
+        lower[where] = model.surface.clearances(centers[where], radii[where[2]])
+    return lower.min(-1)
+
+
+def _doing(motion: AirMotion, t: float, labels) -> str:
+    """What an AIR does at time t: "laying ID", a move's kind, or "holding"."""
+    for piece in motion.pieces:
+        if piece.t0 <= t <= piece.t1:
+            if piece.kind == "laying":
+                return f"laying {labels[piece.path] if labels else piece.path}"
+            return piece.kind
+    return "holding"
+
+
+def plan_motions(plan, waypoint_of) -> list[AirMotion]:
+    """Every AIR's motion as a PlanData holds it: its layings from the steps (waypoint_of[t][i] = (k, m) or
+    None, `validate.resolve`) and its `motion`'s moves."""
+    velocity = plan.robot.joint_velocity(plan.motion.limits.joint_velocity)
+    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
+    rests = np.concatenate([plan.bases[0], plan.joints[0]], axis=-1)  # an AIR with nothing to lay stays there
+    return [
+        assemble(v, list(m), plan.motion.limits, velocity, rest) for v, m, rest in zip(visits, plan.motion.moves, rests)
+    ]
+
+
+def validate_all(plan, part, file: str = "plan", model: PartModel | None = None) -> dict:
+    """`validate.validate_plan`'s report of a PlanData and, when it holds a motion, that motion's check under
+    `motion` (`check_motion`); `feasible` then needs both."""
+    model = model or PartModel.of(part)
+    report = validate_plan(plan, part, file, model)
+    if plan.motion is None:
+        return report
+    waypoint_of, _ = resolve(plan, part, file)
+    labels = list(part.instance.ids)
+    motion = check_motion(plan.robot, plan.base_z, plan_motions(plan, waypoint_of), model, plan.motion.limits, labels)
+    waits = {}
+    for row in motion["violations"]:
+        if row["constraint"] == "transition_time" and row["before"] is not None:
+            k = part.instance.index[row["before"]]
+            waits[k] = max(waits.get(k, 0.0), row["wait"])
+    if waits:  # the makespan were each short transition given its wait (MODEL.md's schedule, shifted)
+        motion["makespan"], motion["shifted_makespan"] = (_makespan(plan, part, w) for w in ({}, waits))
+    report["motion"] = motion
+    report["feasible"] = report["feasible"] and motion["feasible"]
+    return report
+
+
+def _makespan(plan, part, waits) -> float:
+    """s: the last waypoint's time of the plan's sequences by execution.schedule_visits, with `waits`."""
+    inst = part.instance
+    counts = inst.n_waypoints
+    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
+    prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
+    sequences = [[inst.index[p] for p in seq] for seq in plan.sequences]
+    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, waits)
+    return max((d[-1].time for d in due if d), default=0.0)

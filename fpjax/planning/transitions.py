@@ -1,0 +1,361 @@
+"""Transitions between tool-paths (MODEL.md, "Executable motion"): how each AIR leaves one tool-path and
+reaches the next in the time the schedule gives it, as `motion.Move`s.
+
+After a tool-path's last waypoint the roller retracts along the part's normal by `stand_off` and rises `lift`
+further along it (both by inverse kinematics from the last pose; higher, straight up, or from farther out
+where those moves come near the part); the arm folds to the carry pose (`carry_pose`); a mobile base drives
+to the next tool-path's base, first straight away from the part's footprint until its box cannot touch it at
+any yaw, then round the footprint's circumscribed octagon (`grown_hull`) the shortest way, and in; the arm
+unfolds above the next first waypoint, comes down, and approaches along the normal. Each of these is one
+straight move in configuration space, timed by ruckig. The time left over is spent waiting folded at the new
+base, so that an AIR reaching over the part is there only when it works. Before its first tool-path an AIR
+stands folded at that tool-path's base; after its last it retracts and folds.
+
+When the moves need more time than the window (the next start minus the last finish) they are played faster
+to fit, breaking the limits by that factor; the motion check reports the transition, the time it needs and
+the time it has (motion_check.transition_times).
+"""
+
+from __future__ import annotations
+
+import heapq
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from fpjax.kinematics.fk import link_transforms, roller_frame
+from fpjax.kinematics.spheres import self_clearances, world_centers
+from fpjax.planning.motion import (
+    DEFAULT_MOTION,
+    ON_PART,
+    AirMotion,
+    Laying,
+    MotionLimits,
+    Move,
+    air_visits,
+    move_data,
+    unwrapped,
+)
+from fpjax.planning.validate import link_transforms as numpy_transforms
+
+ORIENTATION_WEIGHTS = (0.3, 0.0)  # m: a rotation-matrix error's weight against a position error in the IK
+# residual: the orientation held first, then let go (near a joint limit the roller tilts as it leaves; the
+# smallest joint change then)
+IK_ITERATIONS = 30
+IK_TOLERANCE = 1e-6  # m: an offset pose is kept when its roller centre is this close to the target
+
+
+def _offset_core(chain, q0, target_p, target_r, lower, upper, weight):
+    def residual(q):
+        t = roller_frame(chain, q)
+        return jnp.concatenate([t[:3, 3] - target_p, weight * (t[:3, :3] - target_r).reshape(-1)])
+
+    def step(jac, r):
+        return jnp.linalg.solve(jac.T @ jac + 1e-9 * jnp.eye(jac.shape[1]), jac.T @ r)
+
+    def body(_, q):
+        r, jac = residual(q), jax.jacfwd(residual)(q)
+        dq = step(jac, r)
+        # A joint at a limit that the step would push past it is held there, the others solve without it.
+        held = ((q <= lower + 1e-12) & (dq > 0)) | ((q >= upper - 1e-12) & (dq < 0))
+        dq = jnp.where(held, 0.0, step(jnp.where(held[None, :], 0.0, jac), r))
+        return jnp.clip(q - dq, lower, upper)
+
+    q = jax.lax.fori_loop(0, IK_ITERATIONS, body, q0)
+    return q, jnp.linalg.norm(roller_frame(chain, q)[:3, 3] - target_p)
+
+
+class Offsetter:
+    """The joints that move the roller by a displacement from a pose, its orientation kept where the joint
+    limits allow (Gauss-Newton from that pose, inside the limits); compiled once per robot."""
+
+    def __init__(self, robot):
+        self.robot = robot
+        self._core = jax.jit(partial(_offset_core, robot.chain))
+        self._frame = jax.jit(partial(roller_frame, robot.chain))
+
+    def __call__(self, q, yaw: float, shift_world) -> np.ndarray | None:
+        """q [6] rad on a base turned by yaw; shift_world [3] m. None when no pose within the limits does it."""
+        q = np.asarray(q, np.float64)
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy, dz = shift_world
+        shift = np.array([c * dx + s * dy, -s * dx + c * dy, dz])
+        t = np.asarray(self._frame(q))
+        for weight in ORIENTATION_WEIGHTS:
+            got, err = self._core(q, t[:3, 3] + shift, t[:3, :3], self.robot.lower, self.robot.upper, weight)
+            if float(err) < IK_TOLERANCE:
+                return np.asarray(got)
+        return None
+
+
+ROUTE_SIDES = 8  # a base drives round the footprint's circumscribed octagon: it stops at each corner it rounds,
+# and the hull grown by 32-gons at its own vertices made it stop every 7 cm (the curved panel's transitions 2 s
+# over their time; the dome's round footprint, one stop per vertex, 17 s)
+LIFTS = (1.0, 2.0, 3.0)  # times MotionLimits.lift: the rises tried after a tool-path, the least first
+STAND_OFFS = (1.0, 2.0, 3.0)  # times MotionLimits.stand_off: the retreats along the normal tried, likewise
+CLEARANCE = 0.01  # m: a way of leaving a tool-path is kept when its moves keep this far from the part
+SAMPLE_TURN = 0.01  # rad: no joint turns more between two of `_part_gap`'s samples
+CARRY_STEP_DEG = 5.0  # the grid over joints 2 and 3 that `carry_pose` searches
+CARRY_CLEARANCE = 0.01  # m: the carry pose's least self-clearance
+
+
+def carry_pose(robot) -> np.ndarray:
+    """[6] rad: the arm folded over its base, for driving: joints 2 and 3 on a grid (the others 0) that keeps
+    every sphere above the base's top and clear of the others by CARRY_CLEARANCE, with the least reach of
+    any sphere from the base's axis (x, y; its radius included). The built-in arm stands upright there."""
+    names = np.array(robot.spheres.link_names)
+    arm = names != "base_top"
+    lo, hi = robot.lower[1:3], robot.upper[1:3]
+    step = np.radians(CARRY_STEP_DEG)
+    grid = np.stack(np.meshgrid(*[np.arange(a, b + 1e-12, step) for a, b in zip(lo, hi)], indexing="ij"), -1)
+    grid = grid.reshape(-1, 2)
+    q = np.zeros((len(grid), robot.chain.dof))
+    q[:, 1:3] = grid
+    centers = np.asarray(world_centers(robot.spheres, link_transforms(robot.chain, q)))  # [G, S, 3]
+    radii = robot.spheres.radii
+    reach = np.max(np.hypot(centers[:, arm, 0], centers[:, arm, 1]) + radii[arm], axis=1)
+    low = np.min(centers[:, arm, 2] - radii[arm], axis=1)
+    self_gap = (
+        np.asarray(self_clearances(robot.spheres, centers)).min(axis=-1) if len(robot.spheres.self_pairs) else np.inf
+    )
+    ok = (low >= 0.0) & (self_gap >= CARRY_CLEARANCE)
+    if not ok.any():
+        return np.zeros(robot.chain.dof)
+    score = np.where(ok, reach + 1e-6 * np.abs(grid).sum(axis=1), np.inf)  # ties: the least bent
+    return q[int(np.argmin(score))]
+
+
+def grown_hull(hull: np.ndarray, distance: float, sides: int = ROUTE_SIDES) -> np.ndarray:
+    """[V <= sides, 2] counter-clockwise: the convex polygon of `sides` edge directions (every 360 / sides deg)
+    that holds every point within `distance` m of the convex polygon `hull` [H, 2], each edge touching that
+    grown hull. Few corners: a driving base stops at each one it rounds."""
+    angles = 2 * np.pi * np.arange(sides) / sides
+    normals = np.stack([np.cos(angles), np.sin(angles)], -1)  # outward, counter-clockwise
+    offsets = np.max(hull @ normals.T, axis=0) + distance  # [sides]: the support of the grown hull
+    corners = []
+    for e in range(sides):  # each vertex where an edge meets the next one
+        n = np.stack([normals[e], normals[(e + 1) % sides]])
+        corners.append(np.linalg.solve(n, [offsets[e], offsets[(e + 1) % sides]]))
+    return np.array(corners)
+
+
+def crossings(p: np.ndarray, q: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """[...]: whether each segment p-q (endpoints [..., 2]) passes through the convex polygon's interior
+    (Cyrus-Beck clipping against every edge, all segments at once)."""
+    p, q = np.asarray(p, np.float64), np.asarray(q, np.float64)
+    d = q - p
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.stack([edges[:, 1], -edges[:, 0]], -1)  # outward for counter-clockwise polygons
+    num = np.einsum("ec,...ec->...e", normals, polygon - p[..., None, :])  # [..., E]
+    den = np.einsum("ec,...c->...e", normals, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    parallel = np.abs(den) < 1e-15
+    lo = np.max(np.where(~parallel & (den < 0), t, 0.0), axis=-1)
+    hi = np.min(np.where(~parallel & (den > 0), t, 1.0), axis=-1)
+    outside = np.any(parallel & (num <= 0), axis=-1)  # parallel to an edge, and beyond it
+    return ~outside & ((np.clip(hi, 0, 1) - np.clip(lo, 0, 1)) * np.linalg.norm(d, axis=-1) > 1e-9)
+
+
+def route(a: np.ndarray, b: np.ndarray, polygon: np.ndarray) -> list[np.ndarray]:
+    """The shortest path [P, 2] from a to b (both outside the convex polygon [V, 2]) that does not pass through
+    it: a, the polygon's vertices it goes round (pushed 1 um out), b (Dijkstra over the visibility graph)."""
+    centre = polygon.mean(axis=0)
+    spread = np.maximum(np.linalg.norm(polygon - centre, axis=1, keepdims=True), 1e-12)
+    corners = centre + (polygon - centre) * (1 + 1e-6 / spread)
+    nodes = np.concatenate([np.asarray(a, float)[None], np.asarray(b, float)[None], corners])
+    open_ = ~crossings(nodes[:, None], nodes[None], polygon)  # [N, N]
+    length = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
+    dist, before, heap = {0: 0.0}, {}, [(0.0, 0)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u == 1:
+            break
+        if d > dist.get(u, np.inf):
+            continue
+        for w in np.flatnonzero(open_[u]):
+            w = int(w)
+            nd = d + float(length[u, w])
+            if w != u and nd < dist.get(w, np.inf):
+                dist[w], before[w] = nd, u
+                heapq.heappush(heap, (nd, w))
+    if 1 not in dist:
+        return [nodes[0], nodes[1]]
+    path, u = [1], 1
+    while u != 0:
+        u = before[u]
+        path.append(u)
+    return [nodes[u] for u in reversed(path)]
+
+
+def _outside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """The point pushed straight away from the convex polygon's nearest edge until it lies outside (itself if
+    it does)."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.stack([edges[:, 1], -edges[:, 0]], -1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    depth = np.einsum("ec,ec->e", polygon - point, normals)  # > 0 for every edge: inside
+    if np.any(depth <= 0):
+        return point
+    e = int(np.argmin(depth))
+    return point + (depth[e] + 1e-6) * normals[e]
+
+
+class TransitionPlanner:
+    """Every AIR's motion for a plan's poses (the module's docstring)."""
+
+    def __init__(self, robot, base_z, hull: np.ndarray, surface=None, limits: MotionLimits = DEFAULT_MOTION):
+        """base_z [n] m: each AIR's base top height; hull [H, 2]: the part's footprint, counter-clockwise;
+        surface: the part's triangles (fpjax.triangles.Surface), against which each way of leaving a tool-path
+        is tried (the lifts of LIFTS, the first clear one kept); None: the first taken unchecked."""
+        self.robot, self.limits, self.surface = robot, limits, surface
+        self.base_z = np.asarray(base_z, np.float64)
+        self.velocity = robot.joint_velocity(limits.joint_velocity)
+        half = 0.5 * np.hypot(robot.base_size[0], robot.base_size[1])  # the base box's circumscribed radius
+        self.hull = np.asarray(hull, np.float64)
+        self.polygon = grown_hull(self.hull, half + limits.route_margin)
+        self.carry = carry_pose(robot) if limits.carry is None else np.asarray(limits.carry, np.float64)
+        self.offset = Offsetter(robot)
+
+    def _move(self, kind, a, b, t0=0.0, t1=0.0):
+        return Move(kind, t0, t1, a, b, self.limits, self.velocity)
+
+    def leave(self, pose, normal, air: int = 0) -> list[tuple[str, np.ndarray]]:
+        """The knots (kind of the move that reaches it, pose [9]) from a last waypoint's pose [9] of AIR `air`
+        to the carry pose at its base: retract `stand_off` along the normal [3], rise `lift` further along it,
+        fold. Where those moves come within CLEARANCE of the part: the rise twice and three times as far, then
+        straight up, and then all again from twice and three times the stand-off (the first clear one; else
+        the clearest)."""
+        q, yaw = pose[3:], pose[2]
+        tried, up_z, normal = [], np.array([0.0, 0.0, 1.0]), np.asarray(normal)
+        for retreat in STAND_OFFS:
+            up = self.offset(q, yaw, retreat * self.limits.stand_off * normal)
+            if up is None:
+                continue
+            for direction, factor in [(d, f) for d in (normal, up_z) for f in LIFTS]:
+                knots = [("retract", np.concatenate([pose[:3], up]))]
+                high = self.offset(up, yaw, factor * self.limits.lift * direction)
+                if high is not None:
+                    knots.append(("lift", np.concatenate([pose[:3], high])))
+                knots.append(("lift", np.concatenate([pose[:3], self.carry])))
+                if self.surface is None:
+                    return knots
+                gap = self._part_gap(pose, knots, air)
+                if gap >= CLEARANCE:
+                    return knots
+                tried.append((gap, knots))
+        if not tried:
+            return [("lift", np.concatenate([pose[:3], self.carry]))]
+        return max(tried, key=lambda t: t[0])[1]
+
+    def _part_gap(self, pose, knots, air: int) -> float:
+        """m: the least clearance from the part of the spheres that must keep off it (not the base's; not the
+        roller's during the retract) along the straight moves through `knots` from `pose`, sampled so that
+        no joint turns more than SAMPLE_TURN between two samples."""
+        names = np.array(self.robot.spheres.link_names)
+        radii, gaps, a = self.robot.spheres.radii, [], pose
+        for kind, b in knots:
+            count = int(np.ceil(np.max(np.abs(b[3:] - a[3:])) / SAMPLE_TURN)) + 1
+            c = a + np.linspace(0.0, 1.0, count + 1)[:, None] * (b - a)
+            tf = numpy_transforms(self.robot.chain, c[:, 3:], c[:, :3], np.full(len(c), self.base_z[air]))
+            t_s = tf[:, self.robot.spheres.link]
+            centers = np.einsum("ksij,sj->ksi", t_s[..., :3, :3], self.robot.spheres.centers) + t_s[..., :3, 3]
+            held = (names != "base_top") & ((names != "roller") | (kind not in ON_PART))
+            gaps.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
+            a = b
+        return float(min(gaps))
+
+    def arrive(self, pose, normal, air: int = 0) -> list[tuple[str, np.ndarray]]:
+        """The knots from the carry pose at a first waypoint's base to that pose [9]: `leave` backwards."""
+        back = self.leave(pose, normal, air)
+        poses = [pose] + [k[1] for k in back]
+        kinds = {"retract": "approach", "lift": "lower"}
+        return [(kinds[back[j][0]], poses[j]) for j in range(len(back) - 1, -1, -1)]
+
+    def drive(self, a, b) -> list[tuple[str, np.ndarray]]:
+        """The knots from base a to base b [3] (the arm folded; the yaw turns by b's minus a's): out from the
+        footprint, around, in."""
+        out_a, out_b = _outside(a[:2], self.polygon), _outside(b[:2], self.polygon)
+        path = [a[:2]] + route(out_a, out_b, self.polygon) + [b[:2]]
+        path = [p for j, p in enumerate(path) if j == 0 or np.linalg.norm(p - path[j - 1]) > 1e-9]
+        if len(path) == 1:
+            path.append(b[:2])
+        lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        turn = b[2] - a[2]
+        share = lengths / lengths[-1] if lengths[-1] > 0 else np.linspace(0, 1, len(path))
+        return [("drive", np.concatenate([p, [a[2] + turn * f], self.carry])) for p, f in zip(path[1:], share[1:])]
+
+    def motion(self, visits: list[tuple[int, np.ndarray, np.ndarray]], normals, air: int = 0, rest=None) -> AirMotion:
+        """AIR `air`'s motion from its visits in order: (tool-path k, times [M], poses [M, 9]) per tool-path;
+        normals[k] [M_k, 3]; `rest` [9] where it stands with no visits. A transition short of time is played
+        faster (motion_check.transition_times)."""
+        pieces = []
+        if not visits:
+            return AirMotion([], rest)
+        visits = unwrapped(visits)  # the base turns the short way
+        k0, times0, poses0 = visits[0]
+        first = poses0[0]
+        start = np.concatenate([first[:3], self.carry])
+        self._place(pieces, start, self.arrive(first, normals[k0][0], air), 0.0, times0[0], wait_at=0)
+        for j, (k, times, poses) in enumerate(visits):
+            pieces.append(Laying(k, times, poses))
+            if j + 1 < len(visits):
+                k_next, times_next, poses_next = visits[j + 1]
+                a, b = poses[-1], poses_next[0]
+                out = self.leave(a, normals[k][-1], air)
+                moving = np.linalg.norm(a[:3] - b[:3]) > 1e-12
+                mid = self.drive(out[-1][1], np.concatenate([b[:3], self.carry])) if moving else []
+                back = self.arrive(b, normals[k_next][0], air)
+                self._place(pieces, a, out + mid + back, times[-1], times_next[0], len(out + mid))
+            else:
+                self._place(pieces, poses[-1], self.leave(poses[-1], normals[k][-1], air), times[-1], None)
+        return AirMotion(pieces)
+
+    def _place(self, pieces, pose, knots, t0, t1, wait_at=None):
+        """Append the moves through `knots` from `pose`, starting at t0 and, when t1 is given, ending there:
+        the spare time waited before knot `wait_at`, or every move played faster when there is none."""
+        moves, a = [], pose
+        for kind, b in knots:
+            if np.max(np.abs(b - a)) > 1e-12:
+                moves.append(self._move(kind, a, b))
+            a = b
+        durations = np.array([m.needed for m in moves])
+        total = float(durations.sum())
+        available = total if t1 is None else t1 - t0
+        begin = np.concatenate([[0.0], np.cumsum(durations)])
+        if total > available:
+            scale = available / total
+            begin, durations = begin * scale, durations * scale
+        else:
+            split = len(moves) if wait_at is None else _moves_before(knots, pose, wait_at)
+            begin[split:] += available - total
+        for m, b0, d in zip(moves, begin, durations):
+            pieces.append(self._move(m.kind, m.a, m.b, t0 + b0, t0 + b0 + d))
+
+
+def _moves_before(knots, pose, count) -> int:
+    """How many of the first `count` knots are reached by a move (a knot equal to the one before is none)."""
+    a, moves = pose, 0
+    for _, b in knots[:count]:
+        if np.max(np.abs(b - a)) > 1e-12:
+            moves += 1
+        a = b
+    return moves
+
+
+def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None):
+    """Every AIR's moves between its tool-paths for a PlanData (fpjax.plan_file) of `part`: a PlanMotion
+    (its `motion`). `model`: the part as the validator measures it (validate.PartModel), when built already."""
+    from fpjax.plan_file import PlanMotion
+    from fpjax.planning.validate import PartModel, resolve
+
+    model = model or PartModel.of(part)
+    inst = part.instance
+    waypoint_of, _ = resolve(plan, part)
+    normals = [inst.normals[k, : inst.n_waypoints[k]] for k in range(inst.n_paths)]
+    planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, limits)
+    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
+    moves = tuple(tuple(move_data(planner.motion(v, normals, i))) for i, v in enumerate(visits))
+    return PlanMotion(limits, moves)

@@ -1,0 +1,537 @@
+"""The executable motion (planning/motion.py), the transitions between tool-paths (planning/transitions.py)
+and the motion check (planning/motion_check.py), each against an independent reference: finite
+differences, hand-worked geometry, brute-force distances to every triangle, forward kinematics."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fpjax.kinematics.robots import load_robot
+from fpjax.planning.motion import DEFAULT_MOTION, AirMotion, Laying, Move, MoveData, assemble
+from fpjax.planning.motion_check import check_motion, plan_motions, samples, transition_times, validate_all
+from fpjax.planning.transitions import Offsetter, carry_pose, crossings, grown_hull, plan_motion, route
+from fpjax.planning.validate import PartModel, resolve
+from tests.plan_edits import mesh_distance, search_joints, solve_frame, sphere_centers, transforms
+
+pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
+
+VELOCITY = np.ones(6)  # rad/s: the built-in arm's URDF
+
+
+def finite_differences(move, t, h=1e-5):
+    """(c', c'') at times t by central differences of `move.evaluate`'s positions."""
+    up, mid, down = move.evaluate(t + h)[0], move.evaluate(t)[0], move.evaluate(t - h)[0]
+    return (up - down) / (2 * h), (up - 2 * mid + down) / (h * h)
+
+
+def test_a_move_is_a_straight_rest_to_rest_line_at_its_limits():
+    a = np.array([0.2, -0.1, 0.3, 0.1, -0.2, 0.4, 0.0, 0.5, -0.3])
+    b = a + np.array([0.3, 0.4, -0.2, 0.6, 0.1, -0.9, 0.2, 0.0, 0.3])
+    move = Move("drive", 1.0, 1.0, a, b, DEFAULT_MOTION, VELOCITY)  # no time given: it takes what it needs
+    move = Move("drive", 1.0, 1.0 + move.needed, a, b, DEFAULT_MOTION, VELOCITY)
+    assert move.speedup == 1.0
+    t = np.linspace(move.t0, move.t1, 401)
+    c, v, acc = move.evaluate(t)
+    np.testing.assert_allclose(c[0], a, atol=1e-12)
+    np.testing.assert_allclose(c[-1], b, atol=1e-9)
+    np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-9)
+    # On the line from a to b: every sample is a + s (b - a), s rising from 0 to 1.
+    s = (c - a) @ (b - a) / ((b - a) @ (b - a))
+    np.testing.assert_allclose(c, a + s[:, None] * (b - a), atol=1e-12)
+    assert np.all(np.diff(s) >= -1e-12)
+    inner = t[2:-2]
+    fd_v, fd_a = finite_differences(move, inner)
+    _, v_in, a_in = move.evaluate(inner)
+    np.testing.assert_allclose(v_in, fd_v, atol=1e-6)
+    np.testing.assert_allclose(a_in, fd_a, atol=2e-3)
+    # Every coordinate within its limit, the tightest one at it (time-optimal): here the yaw's
+    # acceleration or the base's speed; joint velocity 1 rad/s is far off.
+    lim = DEFAULT_MOTION
+    speed = np.max(np.hypot(v[:, 0], v[:, 1])) / lim.base_speed
+    ratios = {
+        "base_speed": speed,
+        "yaw_rate": np.max(np.abs(v[:, 2])) / lim.yaw_rate,
+        "joint_velocity": np.max(np.abs(v[:, 3:]) / VELOCITY),
+        "base_acceleration": np.max(np.hypot(acc[:, 0], acc[:, 1])) / lim.base_acceleration,
+        "yaw_acceleration": np.max(np.abs(acc[:, 2])) / lim.yaw_acceleration,
+        "joint_acceleration": np.max(np.abs(acc[:, 3:])) / lim.joint_acceleration,
+    }
+    assert max(ratios.values()) <= 1 + 1e-9
+    assert max(ratios.values()) >= 0.99
+
+
+def test_a_move_given_more_time_is_stretched_and_one_given_less_is_played_faster():
+    a, b = np.zeros(9), np.concatenate([np.zeros(3), [0.8, 0, 0, 0, 0, 0]])
+    natural = Move("lift", 0.0, 0.0, a, b, DEFAULT_MOTION, VELOCITY)
+    slow = Move("lift", 0.0, 2 * natural.needed, a, b, DEFAULT_MOTION, VELOCITY)
+    c, v, _ = slow.evaluate(np.array([slow.t1]))
+    np.testing.assert_allclose(c[0], b, atol=1e-9)
+    peak = np.max(np.abs(slow.evaluate(np.linspace(0, slow.t1, 500))[1][:, 3]))
+    assert peak < 0.75  # the natural law reaches the joint's 1 rad/s (0.8 rad: no cruise, it peaks below)
+    quick = Move("lift", 0.0, natural.needed / 2, a, b, DEFAULT_MOTION, VELOCITY)
+    assert quick.speedup == pytest.approx(2.0)
+    tau = np.linspace(0, natural.needed, 50)
+    full = Move("lift", 0.0, natural.needed, a, b, DEFAULT_MOTION, VELOCITY)
+    _, v_full, a_full = full.evaluate(tau)
+    c_q, v_q, a_q = quick.evaluate(tau / 2)
+    np.testing.assert_allclose(c_q, full.evaluate(tau)[0], atol=1e-12)
+    np.testing.assert_allclose(v_q, 2 * v_full, atol=1e-12)
+    np.testing.assert_allclose(a_q, 4 * a_full, atol=1e-9)
+
+
+def test_laying_passes_its_waypoints_at_their_times_monotone_between_them_and_at_rest_at_the_ends():
+    rng = np.random.default_rng(3)
+    times = np.cumsum(rng.uniform(0.5, 1.0, 6)) + 10.0
+    poses = np.zeros((6, 9))
+    poses[:, :3] = [0.5, -1.0, 0.2]
+    poses[:, 3:] = np.cumsum(rng.normal(0, 0.2, (6, 6)), axis=0)
+    lay = Laying(4, times, poses)
+    c, v, _ = lay.evaluate(times)
+    np.testing.assert_allclose(c, poses, atol=1e-12)
+    np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-12)
+    for m in range(5):
+        t = np.linspace(times[m], times[m + 1], 101)
+        c = lay.evaluate(t)[0]
+        lo, hi = np.minimum(poses[m], poses[m + 1]), np.maximum(poses[m], poses[m + 1])
+        assert np.all(c >= lo - 1e-12) and np.all(c <= hi + 1e-12)  # no overshoot past either waypoint
+        np.testing.assert_array_equal(c[:, :3], np.broadcast_to(poses[m, :3], (101, 3)))  # the base stands still
+    inner = np.linspace(times[0] + 0.01, times[-1] - 0.01, 97)
+    fd_v, _ = finite_differences(lay, inner, 1e-6)
+    np.testing.assert_allclose(lay.evaluate(inner)[1], fd_v, atol=1e-6)
+
+
+def test_a_tool_path_starts_and_stops_with_the_least_peak_acceleration():
+    # Waypoints 0.08 m apart laid at 0.1 m/s, one joint turning at a constant 0.3 rad/s: from rest, the
+    # bang-bang ramp reaches the cubic's speed at the second waypoint with a peak of (1 + sqrt 2) v / h
+    # (hand-worked: accelerate a for tau, decelerate for h - tau), where a cubic from rest needs 4 v / h.
+    h, rate = 0.8, 0.3
+    times = 5.0 + h * np.arange(6)
+    poses = np.zeros((6, 9))
+    poses[:, 3] = rate * h * np.arange(6)
+    lay = Laying(0, times, poses)
+    t = np.linspace(times[0], times[-1], 48001)
+    c, v, acc = lay.evaluate(t)
+    first = t <= times[1]
+    assert np.max(np.abs(acc[first, 3])) == pytest.approx((1 + np.sqrt(2)) * rate / h, rel=1e-9)
+    assert np.max(np.abs(acc[t >= times[-2], 3])) == pytest.approx((1 + np.sqrt(2)) * rate / h, rel=1e-9)
+    np.testing.assert_allclose(lay.evaluate(times)[0], poses, atol=1e-12)
+    np.testing.assert_allclose(v[[0, -1], 3], 0.0, atol=1e-12)
+    assert np.all(np.diff(c[:, 3]) >= -1e-15)  # monotone
+    fd_v, _ = finite_differences(lay, t[10:-10:97], 1e-6)  # velocity continuous, also where the ramp meets the cubic
+    np.testing.assert_allclose(lay.evaluate(t[10:-10:97])[1], fd_v, atol=1e-6)
+    assert np.max(np.abs(acc[:, 3])) < 4 * rate / h
+
+
+def test_an_air_holds_its_pose_outside_its_pieces():
+    a, b, c = np.zeros(9), np.full(9, 0.1), np.full(9, 0.3)
+    first = Move("lower", 2.0, 4.0, a, b, DEFAULT_MOTION, VELOCITY)
+    second = Move("lift", 6.0, 9.0, b, c, DEFAULT_MOTION, VELOCITY)
+    pose, v, _, kind, index = AirMotion([first, second]).evaluate(np.array([0.0, 3.0, 5.0, 10.0]))
+    np.testing.assert_allclose(pose[[0, 2, 3]], [a, b, c], atol=1e-12)
+    np.testing.assert_allclose(v[[0, 2, 3]], 0.0)
+    assert list(kind) == [0, 5, 0, 0] and list(index) == [-1, 0, -1, -1]
+    parked = np.array([3.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0])  # an AIR with nothing to lay stays where the plan has it
+    np.testing.assert_array_equal(AirMotion([], parked).evaluate(np.array([0.0, 50.0]))[0], [parked, parked])
+
+
+SQUARE = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # counter-clockwise
+
+
+def test_a_base_drives_round_the_footprint_the_shortest_way():
+    path = np.array(route(np.array([-2.0, 0.0]), np.array([2.0, 0.0]), SQUARE))
+    assert len(path) == 4  # round two corners
+    assert np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)) == pytest.approx(2 + 2 * np.sqrt(2), abs=1e-5)
+    assert not crossings(path[:-1], path[1:], SQUARE).any()
+    assert len(route(np.array([-2.0, 2.0]), np.array([2.0, 1.5]), SQUARE)) == 2  # in sight: straight
+
+
+def test_crossings_against_points_along_the_segments():
+    rng = np.random.default_rng(0)
+    p, q = rng.uniform(-2.5, 2.5, (400, 2)), rng.uniform(-2.5, 2.5, (400, 2))
+    s = np.linspace(0, 1, 20001)[1:-1]
+    along = p[:, None] + s[None, :, None] * (q - p)[:, None]  # [400, S, 2]
+    inside = np.all(np.abs(along) < 1 - 1e-9, axis=-1).any(axis=1)
+    np.testing.assert_array_equal(crossings(p, q, SQUARE), inside)
+
+
+def test_the_grown_hull_holds_every_point_near_the_footprint():
+    circle = np.stack(
+        [np.cos(np.linspace(0, 2 * np.pi, 90, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 90, endpoint=False))],
+        -1,
+    )
+    for hull in (SQUARE, circle):
+        grown = grown_hull(hull, 0.3)
+        assert len(grown) == 8
+        angles = np.linspace(0, 2 * np.pi, 721)
+        near = (hull[:, None] + 0.3 * np.stack([np.cos(angles), np.sin(angles)], -1)).reshape(-1, 2)
+        edges = np.roll(grown, -1, axis=0) - grown
+        normals = np.stack([edges[:, 1], -edges[:, 0]], -1) / np.linalg.norm(edges, axis=1)[:, None]
+        outside = np.einsum("pc,ec->pe", near, normals) - np.einsum("ec,ec->e", grown, normals)
+        assert np.all(outside <= 1e-9)  # inside every edge
+        assert np.all(np.max(outside, axis=0) >= -1e-3)  # and every edge touches the grown footprint
+    # The unit circle grown by 0.3: the circumscribed regular octagon, its corners 1.3 / cos(22.5 deg) out.
+    np.testing.assert_allclose(np.linalg.norm(grown_hull(circle, 0.3), axis=1), 1.3 / np.cos(np.pi / 8), rtol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    import fpjax.kinematics  # noqa: F401  (float64)
+
+    return load_robot()
+
+
+def test_the_offset_pose_moves_the_roller_by_the_shift_and_keeps_its_orientation(robot):
+    base, base_z, q = np.array([0.4, -0.2, 0.7]), 0.3, np.array([0.2, 0.3, 1.2, 0.1, 0.6, -0.4])
+    shift = np.array([0.03, -0.02, 0.04])
+    got = Offsetter(robot)(q, base[2], shift)
+    before, after = transforms(robot, base, base_z, q)[-1], transforms(robot, base, base_z, got)[-1]
+    np.testing.assert_allclose(after[:3, 3] - before[:3, 3], shift, atol=1e-9)
+    np.testing.assert_allclose(after[:3, :3], before[:3, :3], atol=1e-7)
+    assert Offsetter(robot)(q, base[2], np.array([0.0, 0.0, 5.0])) is None  # beyond reach: none
+
+
+def test_the_carry_pose_reaches_least_far_from_the_base(robot):
+    carry = carry_pose(robot)
+    np.testing.assert_allclose(carry, 0.0)  # the built-in arm stands upright
+    # A reference: random poses of joints 2 and 3 that keep every sphere above the base's top reach farther.
+    rng = np.random.default_rng(1)
+    arm = np.array(robot.spheres.link_names) != "base_top"
+    radii = robot.spheres.radii[arm]
+
+    def reach(q):
+        c = sphere_centers(robot, np.zeros(3), 0.0, q)[arm]
+        return np.max(np.hypot(c[:, 0], c[:, 1]) + radii), np.min(c[:, 2] - radii)
+
+    best, _ = reach(carry)
+    for _ in range(200):
+        q = np.zeros(6)
+        q[1:3] = rng.uniform(robot.lower[1:3], robot.upper[1:3])
+        r, low = reach(q)
+        if low >= 0:
+            assert r >= best - 1e-9
+
+
+@pytest.fixture(scope="module")
+def patch_motion(patch_plan):
+    """The patch plan with its motion planned: (part, model, plan, its motions)."""
+    part, _, _, _, plan = patch_plan
+    plan = dataclasses.replace(plan)
+    model = PartModel.of(part)
+    plan.motion = plan_motion(plan, part, model=model)
+    waypoint_of, _ = resolve(plan, part)
+    return part, model, plan, plan_motions(plan, waypoint_of)
+
+
+def test_the_patch_plan_moves_safely_and_on_time(patch_motion):
+    part, model, plan, motions = patch_motion
+    report = validate_all(plan, part, "patch", model)
+    assert report["motion"]["violations"] == [] and report["feasible"]
+    assert report["motion"]["worst"]["part_clearance"] > 0 and report["motion"]["worst"]["air_clearance"] > 0
+    for motion in motions:
+        kinds = [p.kind for p in motion.pieces]
+        assert kinds[:3] == ["lower", "lower", "approach"] and kinds[-3:] == ["retract", "lift", "lift"]
+        for j, piece in enumerate(motion.pieces[:-1]):
+            following = motion.pieces[j + 1]
+            assert following.t0 >= piece.t1 - 1e-9  # in time order, none overlapping
+            if following.kind == "laying":  # each transition arrives exactly at the waypoint on time
+                assert piece.kind == "approach" and piece.t1 == pytest.approx(following.t0, abs=1e-9)
+                np.testing.assert_allclose(piece.b, following.a, atol=1e-12)
+            if piece.kind == "laying":
+                assert following.kind == "retract" and following.t0 == pytest.approx(piece.t1, abs=1e-9)
+        assert transition_times(motion) == []
+
+
+def test_the_samples_are_dense(patch_motion, robot):
+    _, _, plan, motions = patch_motion
+    previous, count = None, 0
+    for t, got in samples(motions, DEFAULT_MOTION, robot, plan.base_z):
+        centers = got[0] if previous is None else np.concatenate([previous[None], got[0]])
+        assert np.linalg.norm(np.diff(centers, axis=0), axis=-1).max() <= DEFAULT_MOTION.sample_travel + 1e-12
+        assert np.diff(t).max() <= DEFAULT_MOTION.sample_time + 1e-12
+        previous, count = got[0][-1], count + len(t)
+    assert count >= motions[0].pieces[-1].t1 / DEFAULT_MOTION.sample_time
+
+
+def with_move(motions, air, index, move):
+    """The motions with AIR `air`'s piece `index` replaced by `move`."""
+    out = list(motions)
+    pieces = list(out[air].pieces)
+    pieces[index] = move
+    out[air] = AirMotion(pieces)
+    return out
+
+
+def test_a_transition_through_the_part_is_caught(patch_motion, robot):
+    part, model, plan, motions = patch_motion
+    j = next(j for j, p in enumerate(motions[0].pieces) if p.kind == "lift")
+    lift, laid = motions[0].pieces[j], motions[0].pieces[j - 2]
+    assert laid.kind == "laying" and motions[0].pieces[j - 1].kind == "retract"
+    # The arm dives back into the dome: the move ends with the roller 7 cm inside the part, below its last
+    # waypoint along the normal (the reference's inverse kinematics).
+    start = lift.a
+    inst = part.instance
+    normal = inst.normals[laid.path, inst.n_waypoints[laid.path] - 1]
+    target = transforms(robot, start[:3], plan.base_z[0], start[3:])[-1].copy()
+    target[:3, 3] -= 0.12 * normal
+    deep = solve_frame(robot, start[:3], plan.base_z[0], start[3:], target)
+    dive = np.concatenate([start[:3], deep])
+    centers = sphere_centers(robot, dive[:3], plan.base_z[0], dive[3:])
+    names = np.array(robot.spheres.link_names)
+    depth = min(
+        mesh_distance(c, model.surface.triangles) - r
+        for c, r, n in zip(centers, robot.spheres.radii, names)
+        if n != "base_top"
+    )
+    assert depth < -0.01  # the reference says the dive pose is inside the part
+    broken = with_move(motions, 0, j, Move("lift", lift.t0, lift.t1, start, dive, plan.motion.limits, VELOCITY))
+    report = check_motion(robot, plan.base_z, broken, model, plan.motion.limits)
+    rows = [r for r in report["violations"] if r["constraint"] == "part_clearance"]
+    assert rows and all(r["air"] == 0 and r["doing"] == "lift" for r in rows)
+    assert all(lift.t0 <= r["time"] <= lift.t1 for r in rows)
+    # At least as deep as the end pose, within what a sphere travels between two samples.
+    assert min(r["value"] for r in rows) <= depth + plan.motion.limits.sample_travel
+
+
+def test_a_transition_through_the_other_air_is_caught(patch_motion, robot):
+    _, model, plan, motions = patch_motion
+    # AIR 1 drives, during one of AIR 0's layings, to stand 0.3 m beside AIR 0's base.
+    lay = next(p for p in motions[0].pieces if p.kind == "laying")
+    here = motions[1].evaluate(np.array([lay.t0]))[0][0]
+    there = here.copy()
+    there[:2] = lay.a[:2] + [0.0, 0.3]
+    pieces = [p for p in motions[1].pieces if p.t1 <= lay.t0 or p.t0 >= lay.t1]
+    pieces.append(Move("drive", lay.t0, lay.t1, here, there, plan.motion.limits, VELOCITY))
+    broken = [motions[0], AirMotion(sorted(pieces, key=lambda p: p.t0))]
+    report = check_motion(robot, plan.base_z, broken, model, plan.motion.limits)
+    rows = [r for r in report["violations"] if r["constraint"] == "air_clearance"]
+    assert all(r["air"] == 0 and r["other_air"] == 1 for r in rows)
+    during = [r for r in rows if lay.t0 <= r["time"] <= lay.t1]
+    assert during
+    # The reference: at the worst time, both AIRs' spheres from forward kinematics overlap as reported.
+    worst = min(during, key=lambda r: r["value"])
+    poses = [m.evaluate(np.array([worst["time"]]))[0][0] for m in broken]
+    c0, c1 = (sphere_centers(robot, p[:3], z, p[3:]) for p, z in zip(poses, plan.base_z))
+    r = robot.spheres.radii
+    gap = np.min(np.linalg.norm(c0[:, None] - c1[None], axis=-1) - r[:, None] - r[None])
+    assert gap < 0 and worst["value"] == pytest.approx(gap, abs=1e-9)
+
+
+def test_a_squeezed_transition_breaks_its_limits_and_says_how_long_it_needs(patch_motion, robot):
+    _, model, plan, motions = patch_motion
+    pieces = motions[0].pieces
+    j = next(j for j, p in enumerate(pieces) if p.kind == "lift" and p.t1 - p.t0 > 1.0)
+    lift = pieces[j]
+    quick = Move("lift", lift.t0, lift.t0 + lift.needed / 1.5, lift.a, lift.b, plan.motion.limits, VELOCITY)
+    assert quick.speedup == pytest.approx(1.5)
+    broken = with_move(motions, 0, j, quick)
+    report = check_motion(robot, plan.base_z, broken, model, plan.motion.limits)
+    rows = {r["constraint"]: r for r in report["violations"] if r["air"] == 0}
+    # The transition: every move between the laying before it and the one after.
+    before = max(k for k in range(j) if pieces[k].kind == "laying")
+    after = min(k for k in range(j, len(pieces)) if pieces[k].kind == "laying")
+    moves = broken[0].pieces[before + 1 : after]
+    assert rows["transition_time"]["value"] == pytest.approx(sum(m.needed for m in moves), abs=1e-9)
+    assert rows["transition_time"]["bound"] == pytest.approx(sum(m.t1 - m.t0 for m in moves), abs=1e-9)
+    # Played 1.5 times as fast: velocities 1.5 times, accelerations 2.25 times the natural law's peaks.
+    _, v, a = lift.evaluate(np.linspace(lift.t0, lift.t1, 20001))
+    natural_v, natural_a = np.max(np.abs(v[:, 3:])), np.max(np.abs(a[:, 3:]))
+    assert report["worst"]["joint_velocity"] == pytest.approx(1.5 * natural_v, rel=1e-3)
+    assert report["worst"]["joint_acceleration"] == pytest.approx(
+        2.25 * natural_a / plan.motion.limits.joint_acceleration, rel=1e-3
+    )
+
+
+def test_the_motion_round_trips_through_the_plan_file(patch_motion, tmp_path):
+    from fpjax.plan_file import load_plan, save_plan
+
+    part, model, plan, motions = patch_motion
+    save_plan(plan, tmp_path / "p.json")
+    back = load_plan(tmp_path / "p.json")
+    assert back.motion == plan.motion
+    t = np.linspace(0, motions[0].pieces[-1].t1, 3001)
+    again = plan_motions(back, resolve(back, part)[0])
+    for a, b in zip(motions, again):
+        np.testing.assert_array_equal(a.evaluate(t)[0], b.evaluate(t)[0])
+
+
+def test_a_bad_move_in_the_file_names_its_key(patch_motion, tmp_path):
+    import json
+
+    from fpjax.errors import InputError
+    from fpjax.plan_file import load_plan, save_plan
+
+    _, _, plan, _ = patch_motion
+    save_plan(plan, tmp_path / "p.json")
+    data = json.loads((tmp_path / "p.json").read_text())
+    data["motion"]["moves"][1][2]["kind"] = "jump"
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match=r"motion\.moves\[1\]\[2\]\.kind.*unknown"):
+        load_plan(tmp_path / "bad.json")
+    data["motion"]["moves"][1][2]["kind"] = "lift"
+    data["motion"]["limits"]["base_speed"] = -1
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match=r"motion\.limits\.base_speed"):
+        load_plan(tmp_path / "bad.json")
+
+
+def test_assemble_orders_the_pieces(robot):
+    visits = [(3, np.array([5.0, 6.0]), np.zeros((2, 9)))]
+    moves = [
+        MoveData("retract", 6.0, 7.0, tuple(np.zeros(9)), tuple(np.full(9, 0.01))),
+        MoveData("approach", 4.0, 5.0, tuple(np.zeros(9)), tuple(np.zeros(9))),
+    ]
+    motion = assemble(visits, moves, DEFAULT_MOTION, VELOCITY)
+    assert [p.kind for p in motion.pieces] == ["approach", "laying", "retract"]
+
+
+def test_joint_velocity_limits_come_from_the_urdf(robot):
+    from fpjax.kinematics.robots import robot_from_urdf
+
+    urdf = robot.urdf.replace('velocity="1.0"', 'velocity="0.5"', 1)
+    second = urdf.index('velocity="1.0"')
+    urdf = urdf[:second] + urdf[second + len('velocity="1.0"') :]
+    other = robot_from_urdf(urdf, robot.sphere_model)
+    np.testing.assert_allclose(other.joint_velocity(0.8), [0.5, 0.8, 1.0, 1.0, 1.0, 1.0])
+
+
+def test_transitions_too_slow_for_their_windows_report_the_waits_and_the_shifted_makespan(patch_motion):
+    part, model, plan, _ = patch_motion
+    slow = dataclasses.replace(plan.motion.limits, joint_acceleration=0.1, base_speed=0.05)
+    short = dataclasses.replace(plan)
+    short.motion = plan_motion(short, part, slow, model)
+    report = validate_all(short, part, "patch", model)
+    motion = report["motion"]
+    rows = [r for r in motion["violations"] if r["constraint"] == "transition_time"]
+    assert rows and not report["feasible"]
+    assert all(r["value"] > r["bound"] and r["wait"] == pytest.approx(r["value"] - r["bound"]) for r in rows)
+    assert motion["makespan"] == pytest.approx(plan.times[-1], abs=1e-6)  # the schedule's, unshifted
+    waits = sum(r["wait"] for r in rows if r["before"] is not None)
+    assert motion["makespan"] < motion["shifted_makespan"] <= motion["makespan"] + waits + 1e-9
+
+
+def held_at_start(motions, air):
+    """AIR `air`'s pose while it waits folded at its first base, and when its first move starts (s)."""
+    first = motions[air].pieces[0]
+    assert first.t0 > 6.0  # the test moves below fit before it
+    return first.a, first.t0
+
+
+def with_moves(motions, air, moves):
+    out = list(motions)
+    out[air] = AirMotion(sorted(list(out[air].pieces) + moves, key=lambda p: p.t0))
+    return out
+
+
+def there_and_back(pose, target, limits, t0=1.0, t1=3.0, t2=5.0, kind="lift"):
+    return [Move(kind, t0, t1, pose, target, limits, VELOCITY), Move(kind, t1, t2, target, pose, limits, VELOCITY)]
+
+
+def rows_of(report, name, air):
+    return [r for r in report["violations"] if r["constraint"] == name and r["air"] == air]
+
+
+def caught(patch_motion, robot, moves, name, window):
+    """The `name` rows of AIR 1 once `moves` are added to its motion; there are some, all within `window`."""
+    _, model, plan, motions = patch_motion
+    report = check_motion(robot, plan.base_z, with_moves(motions, 1, moves), model, plan.motion.limits)
+    rows = rows_of(report, name, 1)
+    assert rows and all(window[0] <= r["time"] <= window[1] for r in rows)
+    return rows
+
+
+@pytest.mark.parametrize("name", ["self_clearance", "floor_clearance"])
+def test_an_arm_folded_into_itself_or_the_floor_on_its_way(patch_motion, robot, name):
+    _, model, plan, motions = patch_motion
+    pose, _ = held_at_start(motions, 1)
+    want = (lambda s, f: s < -0.01 and f > 0.05) if name == "self_clearance" else (lambda s, f: f < -0.01 and s > 0.05)
+    q, self_gap, floor = search_joints(robot, pose[:3], plan.base_z[1], model.surface.triangles, want, 3)
+    moves = there_and_back(pose, np.concatenate([pose[:3], q]), plan.motion.limits)
+    rows = caught(patch_motion, robot, moves, name, (1.0, 5.0))
+    expected = self_gap if name == "self_clearance" else floor
+    assert min(r["value"] for r in rows) == pytest.approx(expected, abs=1e-3)  # at the target, within a sample
+
+
+def test_a_joint_past_its_limit_on_its_way(patch_motion, robot):
+    _, _, plan, motions = patch_motion
+    pose, _ = held_at_start(motions, 1)
+    target = pose.copy()
+    target[3 + 1] = robot.upper[1] + 0.05  # joint 2, 0.05 rad past its limit
+    rows = caught(
+        patch_motion, robot, there_and_back(pose, target, plan.motion.limits), "joint_limit_margin", (1.0, 5.0)
+    )
+    assert min(r["value"] for r in rows) == pytest.approx(-0.05, abs=1e-4)
+
+
+def test_a_base_driven_into_the_fixture(patch_motion, robot):
+    # AIR 1 turns to face the midpoint of one of the dome rim's 96 edges and drives its box 3 cm over it
+    # (hand-worked: the edge's normal separates least, so the overlap is 3 cm), the arm folded.
+    part, _, plan, motions = patch_motion
+    pose, _ = held_at_start(motions, 1)
+    rim = np.max(np.linalg.norm(part.mesh.vertices[:, :2], axis=1))
+    azimuth = np.arctan2(pose[1], pose[0])
+    azimuth = (np.floor(azimuth / (2 * np.pi / 96)) + 0.5) * 2 * np.pi / 96  # the nearest edge's midpoint
+    target = pose.copy()
+    target[:2] = (rim * np.cos(np.pi / 96) + 0.2 - 0.03) * np.array([np.cos(azimuth), np.sin(azimuth)])
+    target[2] = azimuth + np.round((pose[2] - azimuth) / (2 * np.pi)) * 2 * np.pi
+    moves = there_and_back(pose, target, plan.motion.limits, 1.0, 3.5, 6.0, kind="drive")
+    rows = caught(patch_motion, robot, moves, "fixture_clearance", (1.0, 6.0))
+    assert min(r["value"] for r in rows) == pytest.approx(-0.03, abs=1e-4)
+
+
+def test_an_obstacle_where_a_waiting_arm_stands(patch_motion, robot):
+    _, model, plan, motions = patch_motion
+    pose, start = held_at_start(motions, 1)
+    head = list(robot.spheres.link_names).index("head")
+    point = sphere_centers(robot, pose[:3], plan.base_z[1], pose[3:])[head]
+    cluttered = dataclasses.replace(model, obstacles=point[None])
+    report = check_motion(robot, plan.base_z, motions, cluttered, plan.motion.limits)
+    rows = rows_of(report, "obstacle_clearance", 1)
+    assert rows and rows[0]["from"] == 0.0 and rows[0]["to"] >= start - 0.02
+    assert rows[0]["value"] == pytest.approx(-robot.spheres.radii[head], abs=1e-9)  # the point at its centre
+    assert all(r["air"] == 1 for r in report["violations"] if r["constraint"] == "obstacle_clearance")
+
+
+@pytest.mark.parametrize("coordinate, name", [(0, "base"), (2, "yaw")])
+def test_a_base_driven_or_turned_too_fast(patch_motion, robot, coordinate, name):
+    _, model, plan, motions = patch_motion
+    pose, _ = held_at_start(motions, 1)
+    target = pose.copy()
+    target[coordinate] += 0.3  # 0.3 m out along x, or a 0.3 rad turn, played 1.5 times as fast as it may
+    natural = Move("drive", 0.0, 0.0, pose, target, plan.motion.limits, VELOCITY)
+    quick = natural.needed / 1.5
+    moves = [Move("drive", 1.0, 1.0 + quick, pose, target, plan.motion.limits, VELOCITY)]
+    moves.append(Move("drive", 1.0 + quick, 1.0 + quick + natural.needed, target, pose, plan.motion.limits, VELOCITY))
+    report = check_motion(robot, plan.base_z, with_moves(motions, 1, moves), model, plan.motion.limits)
+    lim = plan.motion.limits
+    _, v, a = Move("drive", 0.0, natural.needed, pose, target, lim, VELOCITY).evaluate(
+        np.linspace(0, natural.needed, 20001)
+    )
+    if name == "base":
+        speed, acceleration = "base_speed", "base_acceleration"
+        peak_v, peak_a = (
+            np.max(np.hypot(v[:, 0], v[:, 1])) / lim.base_speed,
+            np.max(np.hypot(a[:, 0], a[:, 1])) / lim.base_acceleration,
+        )
+    else:
+        speed, acceleration = "yaw_rate", "yaw_acceleration"
+        peak_v, peak_a = np.max(np.abs(v[:, 2])) / lim.yaw_rate, np.max(np.abs(a[:, 2])) / lim.yaw_acceleration
+    assert max(peak_v, peak_a) == pytest.approx(1.0, abs=1e-6)  # the natural law at the limit it is bound by
+    worst = {r["constraint"]: r["value"] for r in rows_of(report, acceleration, 1) + rows_of(report, speed, 1)}
+    assert worst.get(acceleration, 0) == pytest.approx(2.25 * peak_a, rel=1e-3) or worst.get(speed, 0) == pytest.approx(
+        1.5 * peak_v, rel=1e-3
+    )
+    assert max(worst.values()) > 1.0
+
+
+def test_a_move_that_starts_away_from_where_the_last_one_ended_is_a_jump(patch_motion, robot):
+    _, model, plan, motions = patch_motion
+    j = next(j for j, p in enumerate(motions[0].pieces) if p.kind == "lift")
+    lift = motions[0].pieces[j]
+    shifted = np.asarray(lift.a).copy()
+    shifted[3] += 0.01
+    jumpy = with_move(motions, 0, j, Move("lift", lift.t0, lift.t1, shifted, lift.b, plan.motion.limits, VELOCITY))
+    rows = rows_of(check_motion(robot, plan.base_z, jumpy, model, plan.motion.limits), "continuity", 0)
+    assert len(rows) == 1 and rows[0]["time"] == lift.t0 and rows[0]["value"] == pytest.approx(0.01, abs=1e-12)

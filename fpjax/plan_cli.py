@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from fpjax.cli_args import whole_number
+from fpjax.cli_args import number, whole_number
 from fpjax.errors import InputError
 
 
@@ -37,6 +37,28 @@ def add_plan_parsers(sub) -> None:
     v.add_argument("--instance", help="the part, when not the one the plan names")
     v.add_argument("--all", action="store_true", help="list every violation (default: the first 20)")
     v.set_defaults(run=cmd_validate)
+
+    t = sub.add_parser("trajectory", help="a plan's motion per AIR for controllers: CSV and ROS 2 JointTrajectory YAML")
+    t.add_argument("plan", metavar="PLAN.json")
+    t.add_argument("--instance", help="the part, when not the one the plan names")
+    t.add_argument("--rate", type=number(positive=True), default=100.0, help="samples per second (100)")
+    t.add_argument("--format", type=formats, default=FORMATS, help=f"any of {','.join(FORMATS)} (all)")
+    t.add_argument("-o", "--output", required=True, help="folder to write into")
+    t.set_defaults(run=cmd_trajectory)
+
+
+FORMATS = ("csv", "ros2")
+
+
+def formats(text: str) -> tuple[str, ...]:
+    """A comma-separated list of export formats (FORMATS)."""
+    import argparse
+
+    got = tuple(f.strip() for f in text.split(",") if f.strip())
+    bad = [f for f in got if f not in FORMATS]
+    if bad or not got:
+        raise argparse.ArgumentTypeError(f"expected some of {','.join(FORMATS)}, got {text!r}")
+    return got
 
 
 def open_named_part(name: str, instance_file: str | None, beside: str, override: str | None):
@@ -221,3 +243,23 @@ def cmd_validate(args) -> int:
     print(f"{args.plan}: {len(plan.times)} steps, {len(plan.airs)} AIRs")
     print("\n".join(report_lines(report, None if args.all else 20)))
     return 0 if report["feasible"] else 1
+
+
+def cmd_trajectory(args) -> int:
+    import fpjax.kinematics  # noqa: F401  (float64)
+    from fpjax.plan_file import load_plan
+    from fpjax.planning.export import export
+    from fpjax.planning.motion_check import plan_motions
+    from fpjax.planning.validate import resolve
+
+    plan = load_plan(args.plan)
+    if plan.motion is None:
+        raise InputError(args.plan, "motion", "the plan has no motion to export: plan it again without --no-motion")
+    part = open_named_part(plan.instance, plan.instance_file, args.plan, args.instance)
+    waypoint_of, _ = resolve(plan, part, args.plan)
+    motions = plan_motions(plan, waypoint_of)
+    labels = list(part.instance.ids)
+    written = export(motions, plan.times, plan.robot.joint_names, labels, args.output, args.rate, args.format)
+    for path in written:
+        print(f"wrote {path}")
+    return 0

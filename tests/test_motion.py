@@ -535,3 +535,58 @@ def test_a_move_that_starts_away_from_where_the_last_one_ended_is_a_jump(patch_m
     jumpy = with_move(motions, 0, j, Move("lift", lift.t0, lift.t1, shifted, lift.b, plan.motion.limits, VELOCITY))
     rows = rows_of(check_motion(robot, plan.base_z, jumpy, model, plan.motion.limits), "continuity", 0)
     assert len(rows) == 1 and rows[0]["time"] == lift.t0 and rows[0]["value"] == pytest.approx(0.01, abs=1e-12)
+
+
+def test_the_exported_trajectories_hold_the_plan_at_its_waypoints(patch_motion, tmp_path, capsys):
+    import yaml
+
+    from fpjax.cli import main
+    from fpjax.instance_file import save_instance
+    from fpjax.plan_file import save_plan
+
+    part, _, plan, _ = patch_motion
+    save_plan(plan, tmp_path / "plan.json")
+    part.mesh.export(tmp_path / "dome.stl")
+    save_instance(part.instance, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")
+    assert (
+        main(
+            [
+                "trajectory",
+                str(tmp_path / "plan.json"),
+                "--instance",
+                str(tmp_path / "patch.json"),
+                "--rate",
+                "20",
+                "-o",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 0
+    )
+    waypoint_of, _ = resolve(plan, part)
+    for i in range(len(plan.airs)):
+        table = np.genfromtxt(tmp_path / "out" / f"air{i}.csv", delimiter=",", names=True, dtype=None, encoding=None)
+        times = table["time"]
+        assert np.all(np.diff(times) > 1e-6) and np.max(np.diff(times)) <= 0.05 + 1e-12
+        names = [f"joint_{j}" for j in range(1, 7)]
+        message = yaml.safe_load((tmp_path / "out" / f"air{i}.joint_trajectory.yaml").read_text())
+        assert message["joint_names"] == ["base_x", "base_y", "base_yaw", *plan.robot.joint_names]
+        stamps = np.array(
+            [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in message["points"]]
+        )
+        np.testing.assert_allclose(stamps, times, atol=1e-9)
+        assert set(message["points"][0]) == {"positions", "velocities", "accelerations", "effort", "time_from_start"}
+        positions = np.array([p["positions"] for p in message["points"]])
+        for t, row in enumerate(waypoint_of):
+            if row[i] is None:
+                continue
+            r = int(np.argmin(np.abs(times - plan.times[t])))
+            assert abs(times[r] - plan.times[t]) < 1e-9
+            csv_joints = np.array([table[n][r] for n in names])
+            np.testing.assert_allclose(csv_joints, plan.joints[t, i], atol=1e-9)
+            np.testing.assert_allclose(positions[r, 3:], plan.joints[t, i], atol=1e-9)
+            np.testing.assert_allclose([table["base_x"][r], table["base_y"][r]], plan.bases[t, i, :2], atol=1e-9)
+            turn = table["base_yaw"][r] - plan.bases[t, i, 2]
+            assert abs(np.arctan2(np.sin(turn), np.cos(turn))) < 1e-9  # the yaw unwrapped, the same angle
+            assert table["doing"][r] == part.instance.ids[row[i][0]]
+    assert "wrote" in capsys.readouterr().out

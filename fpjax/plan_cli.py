@@ -38,16 +38,20 @@ def add_plan_parsers(sub) -> None:
     v.add_argument("--all", action="store_true", help="list every violation (default: the first 20)")
     v.set_defaults(run=cmd_validate)
 
-    t = sub.add_parser("trajectory", help="a plan's motion per AIR for controllers: CSV and ROS 2 JointTrajectory YAML")
+    t = sub.add_parser(
+        "trajectory", help="a plan's motion per AIR for controllers: CSV, ROS 2 JointTrajectory YAML, rosbag2"
+    )
     t.add_argument("plan", metavar="PLAN.json")
     t.add_argument("--instance", help="the part, when not the one the plan names")
     t.add_argument("--rate", type=number(positive=True), default=100.0, help="samples per second (100)")
-    t.add_argument("--format", type=formats, default=FORMATS, help=f"any of {','.join(FORMATS)} (all)")
+    t.add_argument(
+        "--format", type=formats, default=None, help=f"any of {','.join(FORMATS)} (all; rosbag with the ros extra)"
+    )
     t.add_argument("-o", "--output", required=True, help="folder to write into")
     t.set_defaults(run=cmd_trajectory)
 
 
-FORMATS = ("csv", "ros2")
+FORMATS = ("csv", "ros2", "rosbag")
 
 
 def formats(text: str) -> tuple[str, ...]:
@@ -248,10 +252,16 @@ def cmd_validate(args) -> int:
 def cmd_trajectory(args) -> int:
     import fpjax.kinematics  # noqa: F401  (float64)
     from fpjax.plan_file import load_plan
-    from fpjax.planning.export import export
+    from fpjax.planning.export import export, have_rosbags
     from fpjax.planning.motion_check import plan_motions
     from fpjax.planning.validate import resolve
 
+    chosen = args.format or FORMATS
+    if "rosbag" in chosen and not have_rosbags():
+        if args.format is not None:
+            raise InputError("--format", None, "rosbag needs the rosbags package: pip install 'fpjax[ros]'", "rosbag")
+        chosen = tuple(f for f in chosen if f != "rosbag")
+        print("rosbag2 left out: pip install 'fpjax[ros]' for it")
     plan = load_plan(args.plan)
     if plan.motion is None:
         raise InputError(args.plan, "motion", "the plan has no motion to export: plan it again without --no-motion")
@@ -259,7 +269,7 @@ def cmd_trajectory(args) -> int:
     waypoint_of, _ = resolve(plan, part, args.plan)
     motions = plan_motions(plan, waypoint_of)
     labels = list(part.instance.ids)
-    written = export(motions, plan.times, plan.robot.joint_names, labels, args.output, args.rate, args.format)
+    written = export(motions, plan.times, plan.robot.joint_names, labels, args.output, args.rate, chosen)
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -590,3 +590,26 @@ def test_the_exported_trajectories_hold_the_plan_at_its_waypoints(patch_motion, 
             assert abs(np.arctan2(np.sin(turn), np.cos(turn))) < 1e-9  # the yaw unwrapped, the same angle
             assert table["doing"][r] == part.instance.ids[row[i][0]]
     assert "wrote" in capsys.readouterr().out
+    # The rosbag2, read back with rosbags: one JointState topic per AIR, stamped at the samples' times.
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with Reader(tmp_path / "out" / "rosbag") as reader:
+        topics = sorted(c.topic for c in reader.connections)
+        assert topics == [f"/air{i}/joint_states" for i in range(len(plan.airs))]
+        got = {topic: [] for topic in topics}
+        for connection, stamp, raw in reader.messages():
+            message = store.deserialize_cdr(raw, connection.msgtype)
+            got[connection.topic].append((stamp, message))
+    for i in range(len(plan.airs)):
+        stamps = np.array([s for s, _ in got[f"/air{i}/joint_states"]]) * 1e-9
+        np.testing.assert_allclose(stamps, times, atol=1e-9)
+        first = got[f"/air{i}/joint_states"][0][1]
+        assert list(first.name) == ["base_x", "base_y", "base_yaw", *plan.robot.joint_names]
+        for t, row in enumerate(waypoint_of):
+            if row[i] is not None:
+                r = int(np.argmin(np.abs(times - plan.times[t])))
+                np.testing.assert_allclose(
+                    got[f"/air{i}/joint_states"][r][1].position[3:], plan.joints[t, i], atol=1e-9
+                )

@@ -1,5 +1,6 @@
 """A plan's motion for robot controllers (docs/formats.md, "Trajectories"): per AIR, a CSV at a fixed rate and a
-ROS 2 `trajectory_msgs/JointTrajectory` as YAML.
+ROS 2 `trajectory_msgs/JointTrajectory` as YAML; and one rosbag2 (rosbags, the `ros` extra) with a
+`sensor_msgs/JointState` topic per AIR, for `ros2 bag play`.
 
 The samples are every 1 / rate s from 0 to the motion's end, and every step time of the plan (so that the poses
 at the waypoints are in the file exactly, not interpolated). The base is given as three more joints, `base_x`,
@@ -9,6 +10,7 @@ at the waypoints are in the file exactly, not interpolated). The base is given a
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,7 @@ from fpjax.files import write_text_atomic
 from fpjax.planning.motion import N_CONFIG, AirMotion
 
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+ROS_TYPES = ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
 MERGE = 1e-6  # s: sample times closer than this are one (the plan's own step resolution)
 
 
@@ -78,18 +81,70 @@ def joint_trajectory(times, config, velocity, acceleration, joint_names) -> dict
     }
 
 
+def write_rosbag(folder, times, states, joint_names) -> None:
+    """A rosbag2 (sqlite3, version 8) in `folder`: topic /air<i>/joint_states, one sensor_msgs/JointState per
+    sample, stamped with its time; states[i] = (positions [K, 9], velocities [K, 9]). Written beside and
+    renamed, so a folder already there is replaced whole or not at all."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    state, header, stamp = (store.types[t] for t in ROS_TYPES)
+    names = list(BASE_JOINTS) + list(joint_names)
+    folder = Path(folder)
+    scratch = folder.with_name(f".{folder.name}.partial")  # the bag takes its folder's name: written in one
+    shutil.rmtree(scratch, ignore_errors=True)
+    os.makedirs(scratch)
+    partial = scratch / folder.name
+    with Writer(partial, version=8) as writer:
+        topics = [
+            writer.add_connection(f"/air{i}/joint_states", state.__msgtype__, typestore=store)
+            for i in range(len(states))
+        ]
+        for k, t in enumerate(times):
+            ns = int(round(float(t) * 1e9))
+            when = stamp(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            for topic, (position, velocity) in zip(topics, states):
+                message = state(
+                    header=header(stamp=when, frame_id="world"),
+                    name=names,
+                    position=np.asarray(position[k], np.float64),
+                    velocity=np.asarray(velocity[k], np.float64),
+                    effort=np.zeros(0, np.float64),
+                )
+                writer.write(topic, ns, store.serialize_cdr(message, state.__msgtype__))
+    shutil.rmtree(folder, ignore_errors=True)
+    os.replace(partial, folder)
+    os.rmdir(scratch)
+
+
+def have_rosbags() -> bool:
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def export(
-    motions: list[AirMotion], step_times, joint_names, labels, folder, rate: float = 100.0, formats=("csv", "ros2")
+    motions: list[AirMotion],
+    step_times,
+    joint_names,
+    labels,
+    folder,
+    rate: float = 100.0,
+    formats=("csv", "ros2", "rosbag"),
 ) -> list[str]:
-    """Writes air<i>.csv and air<i>.joint_trajectory.yaml (per `formats`) into `folder` for every AIR's motion;
-    returns the files written."""
+    """Writes air<i>.csv and air<i>.joint_trajectory.yaml for every AIR's motion, and the rosbag2 folder
+    `rosbag` (per `formats`) into `folder`; returns what it wrote."""
     folder = Path(folder)
     os.makedirs(folder, exist_ok=True)
     times = sample_times(motions, step_times, rate)
-    written = []
+    written, states = [], []
     for i, motion in enumerate(motions):
         config, velocity, acceleration = motion.evaluate(times)[:3]
         assert config.shape[1] == N_CONFIG
+        states.append((config, velocity))
         if "csv" in formats:
             path = folder / f"air{i}.csv"
             write_csv(path, times, config, velocity, doing(motion, times, labels), joint_names)
@@ -100,4 +155,7 @@ def export(
             dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's where built: 10x faster
             write_text_atomic(path, yaml.dump(message, Dumper=dumper, sort_keys=False, default_flow_style=None))
             written.append(str(path))
+    if "rosbag" in formats:
+        write_rosbag(folder / "rosbag", times, states, joint_names)
+        written.append(str(folder / "rosbag"))
     return written

@@ -447,6 +447,7 @@ BAD_VALUES = {
     "angles": ("a,b", ",", "nan", "1,,x"),
     "joints": ("a", "1,2", "1,2,3,4,5,6,7", "nan,0,0,0,0,0"),
     "port": ("-1", "x", "65536"),
+    "formats": ("csv,foo", ",", "", "json"),
 }
 
 
@@ -491,6 +492,11 @@ def argument_cases(folder: Path, docs: dict, tmp: Path, rng: np.random.Generator
             out,
         ),
         "validate": (["validate", str(folder / "plan.json")], {}, None),
+        "trajectory": (
+            ["trajectory", str(folder / "plan.json"), "-o", str(tmp / "trajectory")],
+            {"--rate": "positive", "--format": "formats"},
+            None,
+        ),
         "robot": (["robot", str(folder / "robot.urdf"), "-o", str(tmp / "robot.png")], {"--joints": "joints"}, None),
         "view": (["view", str(folder / "allocation.json"), "--no-view"], {"--port": "port"}, None),
         "experiment": (["experiment", "case_study_2", "--out", str(tmp / "study")], {}, None),
@@ -500,6 +506,7 @@ def argument_cases(folder: Path, docs: dict, tmp: Path, rng: np.random.Generator
         "allocate": [(None, "instance"), ("--airs-file", "airs"), ("--robot", "urdf"), ("--spheres", "spheres")],
         "plan": [(None, "allocation"), ("--instance", "instance"), ("--robot", "urdf"), ("--spheres", "spheres")],
         "validate": [(None, "plan"), ("--instance", "instance")],
+        "trajectory": [(None, "plan"), ("--instance", "instance")],
         "robot": [(None, "urdf"), ("--spheres", "spheres")],
         "view": [(None, "allocation")],
         "toolpaths": [(None, "mesh")],

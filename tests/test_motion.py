@@ -613,3 +613,18 @@ def test_the_exported_trajectories_hold_the_plan_at_its_waypoints(patch_motion, 
                 np.testing.assert_allclose(
                     got[f"/air{i}/joint_states"][r][1].position[3:], plan.joints[t, i], atol=1e-9
                 )
+
+
+def test_the_viewer_plays_the_motion_transitions_and_all(patch_motion):
+    from fpjax.viewer.scene_data import plan_pose_at
+
+    _, _, plan, motions = patch_motion
+    lift = next(p for p in motions[0].pieces if p.kind == "lift")
+    t = 0.5 * (lift.t0 + lift.t1)  # mid-transition: the step poses say the AIR stands in its last pose
+    bases, joints = plan_pose_at(plan, t, motions)
+    np.testing.assert_array_equal(np.concatenate([bases[0], joints[0]]), lift.evaluate(np.array([t]))[0][0])
+    held_bases, held_joints = plan_pose_at(plan, t)
+    assert np.max(np.abs(joints[0] - held_joints[0])) > 0.05
+    step = int(np.flatnonzero(np.array([row[0] is not None for row in plan.waypoints]))[3])
+    bases, joints = plan_pose_at(plan, plan.times[step], motions)  # at a waypoint: the plan's own pose
+    np.testing.assert_allclose(joints[0], plan.joints[step, 0], atol=1e-9)

@@ -71,6 +71,12 @@ class ViewerApp:
         self.alloc = inputs.allocation
         self.airs = self.alloc["airs"]
         self.plan = inputs.plan
+        self.motions = None  # the plan's motion, when it has one: the robots play it, transitions and all
+        if self.plan is not None and self.plan.motion is not None:
+            from fpjax.planning.motion_check import plan_motions
+            from fpjax.planning.validate import resolve
+
+            self.motions = plan_motions(self.plan, resolve(self.plan, inputs.part, inputs.plan_file or "plan")[0])
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.scene.set_up_direction("+z")
         self._lock = threading.RLock()  # GUI callbacks and the player run on different threads
@@ -222,6 +228,8 @@ class ViewerApp:
             self.tasks = tasks_by_air(tasks, len(self.airs))
             self.makespan = makespan(tasks)
             last_step = 0.0 if self.plan is None else float(self.plan.times[-1])
+            if self.motions:  # the AIRs retract and fold after their last waypoints
+                last_step = max([last_step] + [m.pieces[-1].t1 for m in self.motions if m.pieces])
             self.end = math.ceil(max(self.makespan, last_step) * 10) / 10  # the slider's 0.1 s steps
             self.gantt: GanttImage = render_gantt(gantt_bars(tasks, self.airs), [a.name for a in self.airs], self.end)
             self.gui_time.max = self.end
@@ -250,7 +258,7 @@ class ViewerApp:
                 return
             self.time = t
             if self.plan is not None:
-                bases, joints = plan_pose_at(self.plan, t)
+                bases, joints = plan_pose_at(self.plan, t, self.motions)
                 frames = link_frames(self.plan.robot, bases, self.plan.base_z, joints)
                 flange = self.plan.robot.chain.flange
                 for i, nodes in enumerate(self.robots):

@@ -58,8 +58,12 @@ def toolpath_colours(instance: Instance, air_of: np.ndarray, picked: int | None 
     return colours
 
 
-def plan_pose_at(plan: PlanData, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """(bases [n, 3] as x, y, yaw; joints [n, dof]) at time t."""
+def plan_pose_at(plan: PlanData, t: float, motions=None) -> tuple[np.ndarray, np.ndarray]:
+    """(bases [n, 3] as x, y, yaw; joints [n, dof]) at time t: on the plan's motion (`motions`, per AIR a
+    planning.motion.AirMotion: the transitions as planned) when given, else between the steps' poses."""
+    if motions is not None:
+        c = np.stack([m.evaluate(np.array([float(t)]))[0][0] for m in motions])
+        return c[:, :3], c[:, 3:]
     times = plan.times
     if t <= times[0] or len(times) == 1:
         return plan.bases[0].copy(), plan.joints[0].copy()

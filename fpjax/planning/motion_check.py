@@ -25,6 +25,7 @@ from fpjax.planning.validate import (
     link_transforms,
     polygon_clearances,
     resolve,
+    sphere_centers,
     validate_plan,
 )
 
@@ -90,11 +91,8 @@ def _centers(robot, base_z, motions, t):
     v = np.stack([e[1] for e in evaluated], axis=1)
     a = np.stack([e[2] for e in evaluated], axis=1)
     kind = np.stack([e[3] for e in evaluated], axis=1)
-    sp = robot.spheres
     tf = link_transforms(robot.chain, c[..., 3:], c[..., :3], np.broadcast_to(base_z, c.shape[:2]))
-    t_s = tf[..., sp.link, :, :]
-    centers = np.einsum("knsij,sj->knsi", t_s[..., :3, :3], sp.centers) + t_s[..., :3, 3]
-    return centers, c, v, a, kind
+    return sphere_centers(robot, tf), c, v, a, kind
 
 
 def check_motion(

@@ -39,6 +39,7 @@ from fpjax.planning.motion import (
     unwrapped,
 )
 from fpjax.planning.validate import link_transforms as numpy_transforms
+from fpjax.planning.validate import sphere_centers
 
 ORIENTATION_WEIGHTS = (0.3, 0.0)  # m: a rotation-matrix error's weight against a position error in the IK
 # residual: the orientation held first, then let go (near a joint limit the roller tilts as it leaves; the
@@ -260,8 +261,7 @@ class TransitionPlanner:
             count = int(np.ceil(np.max(np.abs(b[3:] - a[3:])) / SAMPLE_TURN)) + 1
             c = a + np.linspace(0.0, 1.0, count + 1)[:, None] * (b - a)
             tf = numpy_transforms(self.robot.chain, c[:, 3:], c[:, :3], np.full(len(c), self.base_z[air]))
-            t_s = tf[:, self.robot.spheres.link]
-            centers = np.einsum("ksij,sj->ksi", t_s[..., :3, :3], self.robot.spheres.centers) + t_s[..., :3, 3]
+            centers = sphere_centers(self.robot, tf)
             held = (names != "base_top") & ((names != "roller") | (kind not in ON_PART))
             gaps.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
             a = b

@@ -147,6 +147,12 @@ def link_transforms(chain: Chain, q: np.ndarray, bases: np.ndarray, base_z: np.n
     return np.stack(out, axis=-3)
 
 
+def sphere_centers(robot: Robot, transforms: np.ndarray) -> np.ndarray:
+    """[..., S, 3]: the sphere model's world centres from every link's transform [..., L, 4, 4]."""
+    t_s = transforms[..., robot.spheres.link, :, :]
+    return np.einsum("...sij,sj->...si", t_s[..., :3, :3], robot.spheres.centers) + t_s[..., :3, 3]
+
+
 def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """[...]: distance from 2-D points p to segments a-b (broadcast [..., 2])."""
     ab = b - a
@@ -214,8 +220,7 @@ def validate(
     radii = sp.radii
     labels = labels or [str(k) for k in range(len(waypoints))]
     tf = link_transforms(robot.chain, joints, bases, np.broadcast_to(base_z, (T, n)))  # [T, n, L, 4, 4]
-    t_s = tf[..., sp.link, :, :]
-    centers = np.einsum("tnsij,sj->tnsi", t_s[..., :3, :3], sp.centers) + t_s[..., :3, 3]  # [T, n, S, 3]
+    centers = sphere_centers(robot, tf)  # [T, n, S, 3]
 
     # Every clearance-like value per step and AIR ([T, n], at least 0), vectorised over the whole plan.
     values: dict[str, np.ndarray] = {}

@@ -198,33 +198,46 @@ def slsqp_solver(planner: Planner):
 
 
 def transitions_and_motion(plan, part, steps_seconds: float) -> None:
-    """The transitions' cost (planned twice: the first compiles the inverse kinematics) and the motion check's,
-    against the steps' (compiled)."""
-    from fpjax.planning.motion_check import check_motion, plan_motions
+    """The motion's cost (planned twice: the first compiles the inverse kinematics): the layings' knots
+    alone, then with the transitions, and the motion check's, against the steps' (compiled)."""
+    from fpjax.planning.laying import LayingPlanner
+    from fpjax.planning.motion import air_visits
+    from fpjax.planning.motion_check import validate_all
     from fpjax.planning.transitions import plan_motion
     from fpjax.planning.validate import PartModel, resolve
 
     model = PartModel.of(part)
+    inst = part.instance
     t0 = time.perf_counter()
     plan.motion = plan_motion(plan, part, model=model)
     t1 = time.perf_counter()
     plan.motion = plan_motion(plan, part, model=model)
     t2 = time.perf_counter()
-    motions = plan_motions(plan, resolve(plan, part)[0])
-    labels = list(part.instance.ids)
-    rep = check_motion(plan.robot, plan.base_z, motions, model, plan.motion.limits, labels)
+    counts = inst.n_waypoints
+    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
+    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
+    visits = air_visits(plan.times, plan.bases, plan.joints, resolve(plan, part)[0], len(plan.airs))
+    follower = LayingPlanner(plan.robot, plan.motion.limits)
+    follower.knots(visits[0], float(plan.base_z[0]), waypoints, normals)  # compiles
     t3 = time.perf_counter()
-    count = sum(1 for m in motions for a, b in zip(m.pieces, m.pieces[1:]) if a.kind == "laying" and b.kind != "laying")
+    dense = [follower.knots(v, float(plan.base_z[i]), waypoints, normals)[0] for i, v in enumerate(visits)]
+    t4 = time.perf_counter()
+    rep = validate_all(plan, part, "plan", model)["motion"]
+    t5 = time.perf_counter()
+    knots = sum(len(t) - 1 for air in dense for _, t, _ in air)
+    count = sum(len(air) for air in visits)
     print(
-        f"transitions: {count} in {t2 - t1:.2f} s ({(t2 - t1) / max(count, 1) * 1e3:.0f} ms each; first run "
-        f"{t1 - t0:.2f} s); the whole plan {steps_seconds:.1f} s without them, {steps_seconds + t2 - t1:.1f} s with"
+        f"motion: {t2 - t1:.2f} s for {count} tool-paths and their transitions ({(t2 - t1) / max(count, 1) * 1e3:.0f}"
+        f" ms each; first run {t1 - t0:.2f} s), of which the layings' {knots} knots {t4 - t3:.2f} s; the whole plan"
+        f" {steps_seconds:.1f} s without the motion, {steps_seconds + t2 - t1:.1f} s with"
     )
     w = rep["worst"]
     print(
-        f"motion check: {rep['checked']['samples']} samples in {t3 - t2:.1f} s, feasible {rep['feasible']} "
+        f"motion check: {rep['checked']['samples']} samples in {t5 - t4:.1f} s, feasible {rep['feasible']} "
         f"({len(rep['violations'])} violations); worst part clearance {w['part_clearance']:.4f} m, AIRs "
         f"{w.get('air_clearance', float('inf')):.3f} m, joint velocity {w['joint_velocity']:.3f} and acceleration "
-        f"{w['joint_acceleration']:.3f} of their limits"
+        f"{w['joint_acceleration']:.3f} of their limits; the roller {w['roller_lateral'] * 1e3:.3f} mm across its "
+        f"tool-paths at most, D {w['roller_deformation_min'] * 1e3:.2f} to {w['roller_deformation_max'] * 1e3:.2f} mm"
     )
 
 

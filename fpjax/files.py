@@ -36,6 +36,19 @@ def read_json(path: str | os.PathLike) -> Any:
     return parse_json(read_text(path), str(path))
 
 
+def read_data(path: str | os.PathLike) -> Any:
+    """Parse a JSON file, or a YAML one by its suffix (.yml, .yaml); errors are InputErrors naming the file."""
+    text = read_text(path)
+    if Path(path).suffix.lower() not in (".yml", ".yaml"):
+        return parse_json(text, str(path))
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise InputError(str(path), None, f"invalid YAML: {' '.join(str(err).split())}") from None
+
+
 def check_keys(obj: Any, file: str, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> dict:
     """`obj` must be an object holding every required key and nothing unknown; returns it."""
     if not isinstance(obj, dict):

@@ -26,6 +26,12 @@ def add_plan_parsers(sub) -> None:
         "--steps", type=whole_number(1), default=None, help="plan only the first N steps (a quick look; default: all)"
     )
     p.add_argument("--no-motion", action="store_true", help="plan no transitions between tool-paths (the steps alone)")
+    p.add_argument(
+        "--motion-limits",
+        metavar="FILE",
+        help="JSON or YAML of the motion's limits to change (e.g. joint_acceleration: [3, 3, 4, 8, 8, 10]; "
+        "docs/model.md, Executable motion)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("-o", "--output", required=True, help="plan file to write (JSON)")
     p.set_defaults(run=cmd_plan)
@@ -179,7 +185,8 @@ def cmd_plan(args) -> int:
     from fpjax.allocation_file import parse_allocation
     from fpjax.files import read_json
     from fpjax.kinematics.robots import load_robot
-    from fpjax.plan_file import save_plan
+    from fpjax.plan_file import read_motion_limits, save_plan
+    from fpjax.planning.motion import DEFAULT_MOTION
     from fpjax.planning.motion_check import validate_all
     from fpjax.planning.planner import Planner, plan_data
     from fpjax.planning.transitions import plan_motion
@@ -197,6 +204,7 @@ def cmd_plan(args) -> int:
     if part.instance.normals is None:
         raise InputError(str(args.instance or data.get("instance")), "normals", "Stage 2 needs surface normals")
     robot = load_robot(args.robot, args.spheres)
+    limits = read_motion_limits(args.motion_limits, robot.chain.dof) if args.motion_limits else DEFAULT_MOTION
     t0 = time.perf_counter()
     planner = Planner(part.instance, part.mesh, robot)
     scene_seconds = time.perf_counter() - t0
@@ -216,7 +224,7 @@ def cmd_plan(args) -> int:
     t1 = time.perf_counter()
     model = PartModel.of(part)
     if not args.no_motion and args.steps is None:
-        plan.motion = plan_motion(plan, part, model=model)
+        plan.motion = plan_motion(plan, part, limits, model)
     t2 = time.perf_counter()
     report = validate_all(plan, part, args.output, model)
     report["unreached"] = [dict(f) for f in result.failures]
@@ -229,7 +237,7 @@ def cmd_plan(args) -> int:
         f"moves; planned in {t1 - t0:.1f} s "
         f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
         f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), "
-        f"transitions in {t2 - t1:.1f} s, validated in {time.perf_counter() - t2:.1f} s"
+        f"motion (layings and transitions) in {t2 - t1:.1f} s, validated in {time.perf_counter() - t2:.1f} s"
     )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")

@@ -1,5 +1,6 @@
-"""`fpjax-plan/3` files (FORMATS.md): Stage 2's poses per step and every AIR's moves between tool-paths,
-self-contained, with the validator's report. Version 2 files (no moves) are read too."""
+"""`fpjax-plan/4` files (FORMATS.md): Stage 2's poses per step and every AIR's motion (its layings' knots
+and its moves between tool-paths), self-contained, with the validator's report. Version 2 files (no motion)
+are read too; version 3's motion (the waypoints joined in the joints) is refused."""
 
 from __future__ import annotations
 
@@ -13,23 +14,26 @@ import numpy as np
 from fpjax.allocation_file import air_to_json, parse_airs
 from fpjax.config import AIRSpec
 from fpjax.errors import InputError, key_path
-from fpjax.files import check_keys, integer, number, numbers, read_json, text, write_json_atomic
+from fpjax.files import check_keys, integer, number, numbers, read_data, read_json, text, write_json_atomic
 from fpjax.instance_file import check_format
 from fpjax.kinematics.robots import Robot, robot_from_urdf
 from fpjax.kinematics.sphere_file import parse_spheres, spheres_to_dict
-from fpjax.planning.motion import MOVES, MotionLimits, MoveData
+from fpjax.planning.motion import DEFAULT_MOTION, MOVES, LayingData, MotionLimits, MoveData
 
-FORMAT = "fpjax-plan/3"
+FORMAT = "fpjax-plan/4"
 READS = ("fpjax-plan/2", FORMAT)  # a version 2 plan has no `motion`
+STALE = {"fpjax-plan/3": "its motion joins the waypoints in the joints, off the tool-path: plan it again"}
 TIME_TOLERANCE = 1e-9  # s: a move may start this much before the one before it ends
 
 
 @dataclass(frozen=True)
 class PlanMotion:
-    """The moves of every AIR between its tool-paths (planning/motion.py), with the limits they were timed by."""
+    """Every AIR's motion (planning/motion.py): its layings' knots and its moves between tool-paths, with the
+    limits they were timed by."""
 
     limits: MotionLimits
     moves: tuple[tuple[MoveData, ...], ...]  # per AIR, in time order
+    layings: tuple[tuple[LayingData, ...], ...]  # per AIR, in the order it lays them
 
 
 @dataclass
@@ -92,6 +96,10 @@ def plan_to_json(plan: PlanData) -> dict:
             "moves": [
                 [{"kind": m.kind, "t0": m.t0, "t1": m.t1, "from": list(m.a), "to": list(m.b)} for m in moves]
                 for moves in plan.motion.moves
+            ],
+            "layings": [
+                [{"path": lay.path, "times": list(lay.times), "joints": [list(q) for q in lay.joints]} for lay in air]
+                for air in plan.motion.layings
             ],
         }
     if plan.report is not None:
@@ -159,6 +167,10 @@ def parse_plan(data: Any, file: str) -> PlanData:
         ("format", "instance", "allocation", "airs", "sequences", "robots", "steps"),
         ("instance_file", "report", "motion"),
     )
+    if data.get("format") in STALE:
+        raise InputError(
+            file, "format", f"a {data['format']} plan is no longer read ({STALE[data['format']]})", data["format"]
+        )
     if data.get("format") in READS[:-1]:
         if "motion" in data:
             raise InputError(file, "motion", f"a {data['format']} plan has none (it came with {FORMAT})")
@@ -222,25 +234,10 @@ def parse_plan(data: Any, file: str) -> PlanData:
 def _motion(data: Any, n: int, dof: int, file: str) -> PlanMotion:
     """The `motion` object: its limits (every MotionLimits field, numbers; `carry` null or one per joint) and
     per AIR its moves (a known kind, 0 <= t0 <= t1, configurations of 3 + dof numbers), in time order."""
-    fields = tuple(f.name for f in dataclasses.fields(MotionLimits))
-    check_keys(data, file, "motion", ("limits", "moves"))
-    raw = check_keys(data["limits"], file, "motion.limits", fields)
-    values = {}
-    for key in fields:
-        if key == "carry":
-            carry = raw[key]
-            values[key] = None if carry is None else tuple(numbers(carry, dof, file, "motion.limits.carry"))
-            continue
-        lift = key == "lift"  # 0: no rise; every other limit or length above 0
-        values[key] = number(raw[key], file, f"motion.limits.{key}", minimum=0.0 if lift else None, positive=not lift)
-    moves = data["moves"]
-    if not isinstance(moves, list) or len(moves) != n:
-        raise InputError(file, "motion.moves", f"expected one list of moves per AIR ({n})", moves)
+    check_keys(data, file, "motion", ("limits", "moves", "layings"))
+    limits = motion_limits(data["limits"], file, "motion.limits", dof)
     out = []
-    for i, air in enumerate(moves):
-        at = key_path("motion.moves", i)
-        if not isinstance(air, list):
-            raise InputError(file, at, "expected a list of moves", air)
+    for at, air in _per_air(data["moves"], n, file, "moves"):
         rows, last = [], -np.inf
         for j, move in enumerate(air):
             where = key_path(at, j)
@@ -255,7 +252,75 @@ def _motion(data: Any, n: int, dof: int, file: str) -> PlanMotion:
             rows.append(MoveData(move["kind"], t0, t1, tuple(a), tuple(b)))
             last = t1
         out.append(tuple(rows))
-    return PlanMotion(MotionLimits(**values), tuple(out))
+    return PlanMotion(limits, tuple(out), _layings(data["layings"], n, dof, file))
+
+
+PER_JOINT = ("joint_acceleration", "joint_jerk")  # MotionLimits fields that take one number or one per joint
+
+
+def motion_limits(raw: Any, file: str, where: str, dof: int, base: MotionLimits | None = None) -> MotionLimits:
+    """A MotionLimits from an object of its fields (docs/model.md, "Executable motion"): every field when
+    `base` is None (a plan's), else any of them, the others `base`'s (a `--motion-limits` file). Numbers
+    above 0 (`lift` at least 0); `joint_acceleration` and `joint_jerk` one or one per joint (dof); `carry`
+    null or dof numbers. Every bad value is an InputError naming `where`.key."""
+    fields = tuple(f.name for f in dataclasses.fields(MotionLimits))
+    raw = check_keys(raw, file, where, fields if base is None else (), () if base is None else fields)
+    values = {}
+    for key, value in raw.items():
+        at = f"{where}.{key}" if where else key
+        if key == "carry":
+            values[key] = None if value is None else tuple(numbers(value, dof, file, at))
+        elif key in PER_JOINT and isinstance(value, list):
+            got = numbers(value, dof, file, at)
+            if min(got) <= 0:
+                raise InputError(file, at, "must be positive numbers", value)
+            values[key] = tuple(got)
+        else:
+            lift = key == "lift"  # 0: no rise; every other limit or length above 0
+            values[key] = number(value, file, at, minimum=0.0 if lift else None, positive=not lift)
+    return MotionLimits(**values) if base is None else dataclasses.replace(base, **values)
+
+
+def _per_air(data: Any, n: int, file: str, what: str):
+    """(key, list) of `motion.<what>`'s one list per AIR, each checked to be a list."""
+    if not isinstance(data, list) or len(data) != n:
+        raise InputError(file, f"motion.{what}", f"expected one list of {what} per AIR ({n})", data)
+    for i, air in enumerate(data):
+        at = key_path(f"motion.{what}", i)
+        if not isinstance(air, list):
+            raise InputError(file, at, f"expected a list of {what}", air)
+        yield at, air
+
+
+def _layings(data: Any, n: int, dof: int, file: str) -> tuple[tuple[LayingData, ...], ...]:
+    """`motion.layings`: per AIR its layings, each a tool-path id, knot times increasing and one joint
+    vector of dof numbers per time (checked against the steps by the validator, which has the part)."""
+    out = []
+    for at, air in _per_air(data, n, file, "layings"):
+        rows = []
+        for j, lay in enumerate(air):
+            where = key_path(at, j)
+            check_keys(lay, file, where, ("path", "times", "joints"))
+            text(lay["path"], file, f"{where}.path")
+            times = lay["times"]
+            if not isinstance(times, list) or not times:
+                raise InputError(file, f"{where}.times", "expected a list of times", times)
+            t = numbers(times, len(times), file, f"{where}.times")
+            if np.any(np.diff(t) <= 0):
+                raise InputError(file, f"{where}.times", "expected increasing times", times)
+            joints = lay["joints"]
+            if not isinstance(joints, list) or len(joints) != len(t):
+                raise InputError(file, f"{where}.joints", f"expected one joint vector per time ({len(t)})", joints)
+            q = [tuple(numbers(row, dof, file, key_path(f"{where}.joints", r))) for r, row in enumerate(joints)]
+            rows.append(LayingData(lay["path"], tuple(float(x) for x in t), tuple(q)))
+        out.append(tuple(rows))
+    return tuple(out)
+
+
+def read_motion_limits(path: str | os.PathLike, dof: int) -> MotionLimits:
+    """A `--motion-limits` file (JSON, or YAML by its suffix): any of MotionLimits' fields, the others the
+    defaults (`motion_limits`)."""
+    return motion_limits(read_data(path), str(path), "", dof, DEFAULT_MOTION)
 
 
 def load_plan(path: str | os.PathLike) -> PlanData:

@@ -82,47 +82,123 @@ def test_a_move_given_more_time_is_stretched_and_one_given_less_is_played_faster
     np.testing.assert_allclose(a_q, 4 * a_full, atol=1e-9)
 
 
-def test_laying_passes_its_waypoints_at_their_times_monotone_between_them_and_at_rest_at_the_ends():
+def test_laying_passes_its_knots_at_their_times_c2_and_at_rest_at_the_ends():
     rng = np.random.default_rng(3)
-    times = np.cumsum(rng.uniform(0.5, 1.0, 6)) + 10.0
-    poses = np.zeros((6, 9))
+    times = np.cumsum(rng.uniform(0.05, 0.1, 12)) + 10.0
+    poses = np.zeros((12, 9))
     poses[:, :3] = [0.5, -1.0, 0.2]
-    poses[:, 3:] = np.cumsum(rng.normal(0, 0.2, (6, 6)), axis=0)
+    poses[:, 3:] = np.cumsum(rng.normal(0, 0.02, (12, 6)), axis=0)
     lay = Laying(4, times, poses)
     c, v, _ = lay.evaluate(times)
     np.testing.assert_allclose(c, poses, atol=1e-12)
     np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-12)
-    for m in range(5):
-        t = np.linspace(times[m], times[m + 1], 101)
-        c = lay.evaluate(t)[0]
-        lo, hi = np.minimum(poses[m], poses[m + 1]), np.maximum(poses[m], poses[m + 1])
-        assert np.all(c >= lo - 1e-12) and np.all(c <= hi + 1e-12)  # no overshoot past either waypoint
-        np.testing.assert_array_equal(c[:, :3], np.broadcast_to(poses[m, :3], (101, 3)))  # the base stands still
+    t = np.linspace(times[0], times[-1], 2001)
+    np.testing.assert_array_equal(lay.evaluate(t)[0][:, :3], np.broadcast_to(poses[0, :3], (2001, 3)))  # base still
     inner = np.linspace(times[0] + 0.01, times[-1] - 0.01, 97)
-    fd_v, _ = finite_differences(lay, inner, 1e-6)
+    fd_v, fd_a = finite_differences(lay, inner, 1e-6)
     np.testing.assert_allclose(lay.evaluate(inner)[1], fd_v, atol=1e-6)
+    # C2: the acceleration just before and just after each inner knot agree (the spline's, no jump).
+    eps = 1e-7
+    before, after = lay.evaluate(times[1:-1] - eps)[2], lay.evaluate(times[1:-1] + eps)[2]
+    np.testing.assert_allclose(before, after, atol=1e-4)
 
 
-def test_a_tool_path_starts_and_stops_with_the_least_peak_acceleration():
-    # Waypoints 0.08 m apart laid at 0.1 m/s, one joint turning at a constant 0.3 rad/s: from rest, the
-    # bang-bang ramp reaches the cubic's speed at the second waypoint with a peak of (1 + sqrt 2) v / h
-    # (hand-worked: accelerate a for tau, decelerate for h - tau), where a cubic from rest needs 4 v / h.
-    h, rate = 0.8, 0.3
-    times = 5.0 + h * np.arange(6)
-    poses = np.zeros((6, 9))
-    poses[:, 3] = rate * h * np.arange(6)
-    lay = Laying(0, times, poses)
-    t = np.linspace(times[0], times[-1], 48001)
-    c, v, acc = lay.evaluate(t)
-    first = t <= times[1]
-    assert np.max(np.abs(acc[first, 3])) == pytest.approx((1 + np.sqrt(2)) * rate / h, rel=1e-9)
-    assert np.max(np.abs(acc[t >= times[-2], 3])) == pytest.approx((1 + np.sqrt(2)) * rate / h, rel=1e-9)
-    np.testing.assert_allclose(lay.evaluate(times)[0], poses, atol=1e-12)
-    np.testing.assert_allclose(v[[0, -1], 3], 0.0, atol=1e-12)
-    assert np.all(np.diff(c[:, 3]) >= -1e-15)  # monotone
-    fd_v, _ = finite_differences(lay, t[10:-10:97], 1e-6)  # velocity continuous, also where the ramp meets the cubic
-    np.testing.assert_allclose(lay.evaluate(t[10:-10:97])[1], fd_v, atol=1e-6)
-    assert np.max(np.abs(acc[:, 3])) < 4 * rate / h
+def test_a_joint_whose_spline_would_leave_its_limits_stays_within_them():
+    # Joint 1 peaks at its upper limit at the middle knot: the C2 spline overshoots it, PCHIP's cubic
+    # stays between each pair of knots. Joint 2 is far from its limits: it keeps the spline.
+    times = np.arange(7) * 0.1
+    poses = np.zeros((7, 9))
+    poses[:, 3] = [0.0, 0.5, 0.9, 1.0, 0.6, 0.2, 0.0]
+    poses[:, 4] = [0.0, 0.1, 0.3, 0.2, 0.0, -0.1, 0.0]
+    lower, upper = np.full(6, -1.0), np.full(6, 1.0)
+    free, held = Laying(0, times, poses), Laying(0, times, poses, lower, upper)
+    t = np.linspace(0, 0.6, 6001)
+    assert free.evaluate(t)[0][:, 3].max() > 1.0 + 1e-3  # the spline alone would pass the limit
+    got = held.evaluate(t)[0]
+    assert got[:, 3].max() <= 1.0 + 1e-12
+    np.testing.assert_array_equal(got[:, 4], free.evaluate(t)[0][:, 4])
+
+
+@pytest.mark.parametrize("switch", [0.2, 1 / np.sqrt(2), 0.9])
+def test_a_tool_path_starts_from_rest_and_reaches_the_laying_speed_on_time(switch):
+    # Hand-worked: from rest, covering one segment (u 0 -> 1) in h and arriving at 1 / h, the speed rising
+    # linearly to (1 + switch) / h at switch h and falling linearly after; at switch = 1 / sqrt 2 the least
+    # peak of u'', (1 + sqrt 2) / h^2, where a cubic from rest needs 4 / h^2. Checked against finite
+    # differences of u, and the inverse against u.
+    from fpjax.planning.laying import rest_to_rest, start_law
+
+    h = 0.8
+    law, inverse = start_law(switch, h)
+    s = np.linspace(0, h, 80001)
+    u, du, ddu = law(s)
+    assert u[0] == 0 and u[-1] == pytest.approx(1.0, abs=1e-12) and np.all(np.diff(u) > 0)
+    assert du[0] == 0 and du[-1] == pytest.approx(1 / h, rel=1e-12)
+    np.testing.assert_allclose(law(np.array([switch * h]))[1], (1 + switch) / h, rtol=1e-12)  # the peak
+    assert du.max() <= (1 + switch) / h + 1e-12
+    ds = s[1] - s[0]
+    np.testing.assert_allclose(np.gradient(u, ds)[1:-1], du[1:-1], atol=2e-4)  # a kink at the peak: u'' ds
+    np.testing.assert_allclose(inverse(u), s, atol=1e-9)
+    if switch == 1 / np.sqrt(2):
+        assert np.abs(ddu).max() == pytest.approx((1 + np.sqrt(2)) / h**2, rel=1e-9)
+        assert np.abs(ddu).min() == pytest.approx((1 + np.sqrt(2)) / h**2, rel=1e-9)  # bang-bang
+    law, inverse = rest_to_rest(h)
+    u, du, ddu = law(s)
+    assert u[-1] == pytest.approx(1.0) and du[0] == 0 and du[-1] == pytest.approx(0, abs=1e-12)
+    assert np.abs(ddu).max() == pytest.approx(4 / h**2) and du.max() == pytest.approx(2 / h)
+    np.testing.assert_allclose(inverse(u), s, atol=1e-9)
+
+
+def test_the_start_law_is_chosen_for_the_least_joint_acceleration():
+    # A joint path that turns hard near the first waypoint (q = 0.6 u^2 over the first segment, u^2 term
+    # dominant) is best started with the speed peak early (little overshoot past the laying speed); the
+    # knots' times follow the law chosen, and the spline through them reaches each knot at its time.
+    from fpjax.planning.laying import SWITCHES, LayingPlanner, start_law
+
+    planner = LayingPlanner(load_robot())
+    times = np.array([0.0, 0.8, 1.6, 2.4])
+    where = np.linspace(0, 3, 31)
+    q = np.zeros((31, 6))
+    q[:, 0] = np.where(where < 1, 0.6 * where**2, 0.6 + 1.2 * (where - 1))
+    got_t, got_q = planner._timed(times, where, q)
+    np.testing.assert_allclose(got_t[::10], times, atol=1e-12)
+    np.testing.assert_allclose(got_q[::10], q[::10], atol=1e-12)
+    peaks = []
+    for switch in SWITCHES:
+        law, _ = start_law(switch, 0.8)
+        s = np.linspace(0, 0.8, 201)
+        u, du, ddu = law(s)
+        peaks.append(np.max(np.abs(1.2 * u * ddu + 1.2 * du * du)))
+    best = SWITCHES[int(np.argmin(peaks))]
+    even = np.linspace(0, 0.8, 11)[1:-1]  # the first segment's knots at even times, on the path by the law
+    np.testing.assert_allclose(got_t[1:10], even, atol=1e-12)
+    np.testing.assert_allclose(got_q[1:10, 0], 0.6 * start_law(best, 0.8)[0](even)[0] ** 2, atol=1e-3)
+    np.testing.assert_allclose(got_t[11:20], 0.8 + np.linspace(0, 0.8, 11)[1:-1], atol=1e-12)  # constant speed
+    assert best < 1 / np.sqrt(2)
+
+
+def test_the_reference_follows_an_arc_on_its_plane_with_the_surface_frame():
+    # Waypoints 80 mm apart on a circle of radius 1 m in the plane z = 0, normals +z: the reference
+    # stays within 1e-5 m of the circle between them, its normal +z and its direction the circle's tangent.
+    from fpjax.planning.laying import Reference
+
+    R, step = 1.0, 0.08
+    angle = np.arange(8) * step / R
+    w = np.stack([R * np.cos(angle), R * np.sin(angle), np.zeros(8)], -1)
+    n = np.tile([0.0, 0.0, 1.0], (8, 1))
+    times = np.arange(8) * step / 0.1
+    reference = Reference(times, w, n)
+    tau = np.linspace(times[0], times[-1], 701)
+    o, frame = reference.frame(tau)
+    assert np.max(np.abs(np.hypot(o[:, 0], o[:, 1]) - R)) < 1e-5
+    np.testing.assert_allclose(o[:, 2], 0.0, atol=1e-15)
+    np.testing.assert_allclose(frame[:, :, 2], np.tile([0.0, 0.0, -1.0], (701, 1)), atol=1e-12)  # z_S = -n
+    phi = np.arctan2(o[:, 1], o[:, 0])
+    tangent = np.stack([-np.sin(phi), np.cos(phi), np.zeros(701)], -1)
+    assert np.max(np.linalg.norm(frame[:, :, 0] - tangent, axis=-1)) < 1e-3
+    np.testing.assert_allclose(
+        np.einsum("kji,kjl->kil", frame, frame), np.broadcast_to(np.eye(3), (701, 3, 3)), atol=1e-12
+    )
+    np.testing.assert_allclose(reference.frame(times)[0], w, atol=1e-15)  # through the waypoints
 
 
 def test_an_air_holds_its_pose_outside_its_pieces():
@@ -230,6 +306,7 @@ def test_the_patch_plan_moves_safely_and_on_time(patch_motion):
     report = validate_all(plan, part, "patch", model)
     assert report["motion"]["violations"] == [] and report["feasible"]
     assert report["motion"]["worst"]["part_clearance"] > 0 and report["motion"]["worst"]["air_clearance"] > 0
+    assert report["motion"]["worst"]["roller_lateral"] < 2e-5
     for motion in motions:
         kinds = [p.kind for p in motion.pieces]
         assert kinds[:3] == ["lower", "lower", "approach"] and kinds[-3:] == ["retract", "lift", "lift"]
@@ -375,6 +452,55 @@ def test_a_bad_move_in_the_file_names_its_key(patch_motion, tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(data))
     with pytest.raises(InputError, match=r"motion\.limits\.base_speed"):
         load_plan(tmp_path / "bad.json")
+
+
+def test_a_bad_laying_in_the_file_names_its_key_and_an_old_motion_is_refused(patch_motion, tmp_path):
+    import json
+
+    from fpjax.errors import InputError
+    from fpjax.plan_file import load_plan, save_plan
+
+    part, _, plan, _ = patch_motion
+    save_plan(plan, tmp_path / "p.json")
+    good = json.loads((tmp_path / "p.json").read_text())
+    for edit, pattern in [
+        (lambda d: d["motion"]["layings"][0][1]["times"].reverse(), r"motion\.layings\[0\]\[1\]\.times.*increasing"),
+        (
+            lambda d: d["motion"]["layings"][1][0]["joints"].pop(),
+            r"motion\.layings\[1\]\[0\]\.joints.*one joint vector",
+        ),
+        (lambda d: d["motion"]["layings"].pop(), r"motion\.layings.*one list of layings per AIR"),
+        (lambda d: d.update(format="fpjax-plan/3"), r"format.*fpjax-plan/3.*no longer read.*plan it again"),
+    ]:
+        data = json.loads(json.dumps(good))
+        edit(data)
+        (tmp_path / "bad.json").write_text(json.dumps(data))
+        with pytest.raises(InputError, match=pattern):
+            load_plan(tmp_path / "bad.json")
+    # A laying on the wrong tool-path, or one whose knots miss a waypoint's step time, is named by the
+    # validator (which has the part); one whose joints differ from the steps' at a step is a jump.
+    data = json.loads(json.dumps(good))
+    data["motion"]["layings"][0][0]["path"] = data["motion"]["layings"][0][1]["path"]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match=r"motion\.layings\[0\]\[0\]\.path.*next tool-path"):
+        validate_all(load_plan(tmp_path / "bad.json"), part, "bad.json")
+    data = json.loads(json.dumps(good))
+    del data["motion"]["layings"][0][0]["times"][0], data["motion"]["layings"][0][0]["joints"][0]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match=r"motion\.layings\[0\]\[0\]\.times.*every step time"):
+        validate_all(load_plan(tmp_path / "bad.json"), part, "bad.json")
+    data = json.loads(json.dumps(good))
+    lay = data["motion"]["layings"][1][0]
+    second = next(st["time"] for st in data["steps"] if st["poses"][1]["waypoint"] == lay["path"] + "/1")
+    knot = lay["times"].index(second)  # the knot at the tool-path's second waypoint
+    lay["joints"][knot][4] += 0.01
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    report = validate_all(load_plan(tmp_path / "bad.json"), part, "bad.json")
+    rows = [
+        r for r in report["motion"]["violations"] if r["constraint"] == "continuity" and "off its pose" in r["doing"]
+    ]
+    assert len(rows) == 1 and rows[0]["air"] == 1 and rows[0]["value"] == pytest.approx(0.01, rel=1e-6)
+    assert rows[0]["time"] == pytest.approx(second, abs=1e-9) and not report["feasible"]
 
 
 def test_assemble_orders_the_pieces(robot):
@@ -628,3 +754,105 @@ def test_the_viewer_plays_the_motion_transitions_and_all(patch_motion):
     step = int(np.flatnonzero(np.array([row[0] is not None for row in plan.waypoints]))[3])
     bases, joints = plan_pose_at(plan, plan.times[step], motions)  # at a waypoint: the plan's own pose
     np.testing.assert_allclose(joints[0], plan.joints[step, 0], atol=1e-9)
+
+
+def tracks_of(plan, part, motions):
+    """roller_tracking of the motions, with the plan's visits and the part's waypoints and normals."""
+    from fpjax.planning.motion import air_visits
+    from fpjax.planning.motion_check import roller_tracking
+
+    inst = part.instance
+    waypoint_of, _ = resolve(plan, part)
+    visits = [[(k, t) for k, t, _ in air] for air in air_visits(plan.times, plan.bases, plan.joints, waypoint_of, 2)]
+    counts = inst.n_waypoints
+    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
+    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
+    return roller_tracking(plan.robot, plan.base_z, motions, visits, waypoints, normals, 0.01)
+
+
+def test_the_roller_follows_the_tool_path_between_waypoints(patch_motion, robot):
+    # Against exact geometry: D between waypoints is r less the roller centre's distance from the part's
+    # triangles (brute force over every triangle), within the mesh's own distance from the waypoints
+    # (0.3 mm on the dome); across the tool-path the roller stays within micrometres of it.
+    part, model, plan, motions = patch_motion
+    tracks = tracks_of(plan, part, motions)
+    triangles = model.surface.triangles
+    for i, track in enumerate(tracks):
+        assert len(track["time"]) > 100
+        assert track["lateral"].max() < 2e-5
+        lo, hi = plan.deformation
+        assert lo <= track["deformation"].min() and track["deformation"].max() <= hi
+        pick = np.linspace(0, len(track["time"]) - 1, 25).astype(int)
+        pose = motions[i].evaluate(track["time"][pick])[0]
+        for row, p in zip(pick, pose):
+            centre = transforms(robot, p[:3], plan.base_z[i], p[3:])[-1][:3, 3]
+            exact = robot.roller_radius - mesh_distance(centre, triangles)
+            assert abs(track["deformation"][row] - exact) < 4e-4
+
+
+def shifted_laying(plan, part, motions, air, robot, shift):
+    """The motions with AIR `air`'s first laying's second segment moved: every knot inside it solved again
+    with the roller centre moved by shift(frame S of the tool-path there) [3] m (tests.plan_edits.solve_frame:
+    its own IK), the orientation kept. Returns (motions, the tool-path's index, the segment's times)."""
+    from fpjax.planning.laying import Reference
+
+    inst = part.instance
+    pieces = list(motions[air].pieces)
+    j = next(n for n, p in enumerate(pieces) if p.kind == "laying")
+    lay = pieces[j]
+    k = lay.path
+    steps = [t for t in range(len(plan.times)) if (plan.waypoints[t][air] or "").startswith(inst.ids[k] + "/")]
+    times = plan.times[steps]
+    reference = Reference(times, inst.waypoints[k, : len(times)], inst.normals[k, : len(times)])
+    inside = (lay.times > times[1] + 1e-9) & (lay.times < times[2] - 1e-9)
+    poses = lay.poses.copy()
+    centres = [transforms(robot, p[:3], plan.base_z[air], p[3:])[-1][:3, 3] for p in poses[inside]]
+    _, frames = reference.frame(reference.project(np.array(centres), lay.times[inside]))
+    for row, frame in zip(np.flatnonzero(inside), frames):
+        target = transforms(robot, poses[row, :3], plan.base_z[air], poses[row, 3:])[-1].copy()
+        target[:3, 3] += shift(frame)
+        poses[row, 3:] = solve_frame(robot, poses[row, :3], plan.base_z[air], poses[row, 3:], target)
+    pieces[j] = Laying(k, lay.times, poses, robot.lower, robot.upper)
+    out = list(motions)
+    out[air] = AirMotion(pieces, motions[air].rest)
+    return out, k, (times[1], times[2])
+
+
+@pytest.mark.parametrize(
+    "name, shift, expected",
+    [
+        ("roller_lateral", lambda s: 1e-3 * s[:, 1], 1e-3),  # 1 mm across the tool-path (y_S)
+        ("roller_deformation_min", lambda s: -0.025 * s[:, 2], None),  # 25 mm off the part (-z_S = n)
+        ("roller_deformation_max", lambda s: 0.025 * s[:, 2], None),  # 25 mm into it
+    ],
+)
+def test_a_roller_off_its_tool_path_between_waypoints_is_caught(patch_motion, robot, name, shift, expected):
+    from fpjax.planning.motion_check import tracking_rows
+
+    part, _, plan, motions = patch_motion
+    labels = list(part.instance.ids)
+    assert tracking_rows(tracks_of(plan, part, motions), tuple(plan.deformation), labels)[1] == []
+    bent, k, (t0, t1) = shifted_laying(plan, part, motions, 1, robot, shift)
+    worst, rows = tracking_rows(tracks_of(plan, part, bent), tuple(plan.deformation), labels)
+    mine = [r for r in rows if r["constraint"] == name and r["doing"] == f"laying {labels[k]}/1"]
+    assert len(mine) == 1 and mine[0]["air"] == 1 and t0 < mine[0]["time"] < t1
+    if expected is not None:  # at least the shift; the spline through the moved knots rings a little past it
+        assert expected - 1e-5 <= mine[0]["value"] <= 1.2 * expected
+    else:  # D moves by the shift, from where the plan had it
+        lo, hi = plan.deformation
+        assert (mine[0]["value"] < lo - 0.004) if name.endswith("min") else (mine[0]["value"] > hi + 0.004)
+    # Nothing else moved: every other row is the same AIR's, on that tool-path (the spline through the
+    # moved knots rings into the segments beside it).
+    assert all(r["air"] == 1 and r["doing"].startswith(f"laying {labels[k]}/") for r in rows)
+
+
+def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot):
+    # The check divides each joint's acceleration by its own limit: with joint 6 held to 0.2 rad/s^2 the
+    # worst ratio is the largest of |a_j| / limit_j over the check's own samples, computed here directly.
+    part, model, plan, motions = patch_motion
+    limits = dataclasses.replace(plan.motion.limits, joint_acceleration=(2.0, 2.0, 2.0, 2.0, 2.0, 0.2))
+    report = check_motion(robot, plan.base_z, motions, model, limits, list(part.instance.ids))
+    per_joint = np.array(limits.joint_acceleration)
+    ratio = max(np.max(np.abs(got[3][..., 3:]) / per_joint) for _, got in samples(motions, limits, robot, plan.base_z))
+    assert report["worst"]["joint_acceleration"] == pytest.approx(ratio, rel=1e-12) and ratio > 1
+    assert any(r["constraint"] == "joint_acceleration" for r in report["violations"])

@@ -253,7 +253,7 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     assert "unreached: AIR 1 tool-path L2-P13 waypoint 0 (step 10): out of reach of every base pose (proven)" in text
     assert "NOT feasible" in text
     plan = json.loads(out.read_text())
-    assert plan["format"] == "fpjax-plan/3" and plan["report"]["feasible"] is False
+    assert plan["format"] == "fpjax-plan/4" and plan["report"]["feasible"] is False
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
     assert {(u["reason"], u["of"]) for u in plan["report"]["unreached"]} == {("out of reach", "every base")}
     names = {v["constraint"] for v in plan["report"]["violations"] if v.get("waypoint", "").startswith("L2-P13/")}
@@ -397,4 +397,16 @@ def test_plan_command_refuses_bad_input_with_one_line(dome_part, tmp_path, capsy
     assert err.strip() == f"fpjax: {tmp_path / 'a.json'}: solutions: --solution 3: the front has 1"
     assert main(["plan", str(tmp_path / "missing.json"), "-o", str(tmp_path / "p.json")]) == 2
     assert "missing.json" in capsys.readouterr().err
+    limits = tmp_path / "limits.yml"
+    for text, message in [
+        ("joint_acceleration: [3, 3, 4]\n", "joint_acceleration: expected 6 finite numbers"),
+        ("joint_accel: 3\n", "joint_accel: unknown key"),
+        ("base_speed: -1\n", "base_speed: must be a positive number: -1"),
+        ("joint_jerk: [20, 20, 20, 20, 20, 0]\n", "joint_jerk: must be positive numbers"),
+        ("[1, 2\n", "invalid YAML"),
+    ]:
+        limits.write_text(text)
+        assert main(["plan", alloc, "--motion-limits", str(limits), "-o", str(tmp_path / "p.json")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f"fpjax: {limits}: ") and message in err and "\n" not in err
     assert not (tmp_path / "p.json").exists()

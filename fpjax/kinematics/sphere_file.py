@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 
 from fpjax.errors import InputError, key_path
-from fpjax.files import check_keys, parse_json, read_text, write_bytes_atomic
+from fpjax.files import check_keys, read_data, write_bytes_atomic
 from fpjax.kinematics.spheres import SphereModel
 
 KEYS = ("collision_spheres",)
@@ -86,16 +86,7 @@ def spheres_to_dict(model: SphereModel, robot: str | None = None, comment: str |
 
 
 def load_spheres(path) -> SphereModel:
-    text = read_text(path)
-    if not _is_yaml(path):
-        return parse_spheres(parse_json(text, str(path)), str(path))
-    import yaml
-
-    try:
-        obj = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(str(path), None, f"invalid YAML: {' '.join(str(err).split())}") from None
-    return parse_spheres(obj, str(path))
+    return parse_spheres(read_data(path), str(path))
 
 
 def save_spheres(model: SphereModel, path, robot: str | None = None, comment: str | None = None) -> None:

@@ -3,11 +3,10 @@ acceleration at any time, from its poses at the waypoints and its transitions be
 
 An AIR's configuration is [9]: its base (x m, y m, yaw rad) and its 6 joints (rad). Its motion is a sequence
 of pieces in time order; outside them it holds still (before the first piece, at that piece's start):
-- `Laying`: one tool-path, its waypoint poses at their step times joined in the joints by a monotone cubic
-  (scipy's PCHIP slopes), and in the first and last segment by the least-peak-acceleration ramp from rest
-  to the cubic's speed (`ramp`). Between two waypoints each joint stays between its two values, so the
-  joint limits that hold at the waypoints hold between them; velocity is continuous, acceleration finite.
-  The base stands still.
+- `Laying`: one tool-path, the poses at its waypoints' step times and at the knots between them that keep
+  the roller on it (planning/laying.py), joined joint by joint by the C2 cubic spline through them
+  (`laying_slopes`; a monotone cubic, PCHIP's, for a joint the spline would carry past its limits).
+  Velocity is continuous, acceleration finite; the base stands still.
 - `Move` (a retract, lift, drive, lower or approach): a straight line in configuration space from a to b over
   [t0, t1], c(t) = a + s(t) (b - a), with s a rest-to-rest, jerk-limited time law from 0 to 1 computed by ruckig
   for one degree of freedom limited by the tightest coordinate (v_s = min over coordinates of v_d / |b_d - a_d|,
@@ -22,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
 KINDS = ("hold", "laying", "retract", "lift", "drive", "lower", "approach")
 MOVES = KINDS[2:]
@@ -37,8 +36,8 @@ class MotionLimits:
     Joint velocity limits come from the URDF's <limit velocity>; `joint_velocity` stands in where it has none."""
 
     joint_velocity: float = 1.0  # rad/s, for a joint whose URDF gives no velocity
-    joint_acceleration: float = 2.0  # rad/s^2, every joint
-    joint_jerk: float = 20.0  # rad/s^3
+    joint_acceleration: float | tuple[float, ...] = 2.0  # rad/s^2: every joint, or one per joint
+    joint_jerk: float | tuple[float, ...] = 20.0  # rad/s^3: every joint, or one per joint
     base_speed: float = 0.5  # m/s in x, y together
     base_acceleration: float = 0.5  # m/s^2
     base_jerk: float = 2.0  # m/s^3
@@ -49,6 +48,7 @@ class MotionLimits:
     lift: float = 0.25  # m: then rises this far further along it before the arm folds (transitions.py)
     carry: tuple[float, ...] | None = None  # rad: the joints while the base drives (None: transitions.carry_pose)
     route_margin: float = 0.05  # m: a driving base's box keeps this far from the part's footprint
+    knot_spacing: float = 0.01  # m of chord between the knots that keep the roller on a tool-path (laying.py)
     sample_time: float = 0.01  # s: the motion check samples at least this densely
     sample_travel: float = 0.005  # m: and so that no sphere moves farther between two samples
 
@@ -62,7 +62,11 @@ DEFAULT_MOTION = MotionLimits()
 def coordinate_limits(limits: MotionLimits, joint_velocity: np.ndarray):
     """([6] joint velocity, [6] acceleration, [6] jerk) of the arm; the base's are scalars in `limits`."""
     v = np.asarray(joint_velocity, dtype=np.float64)
-    return v, np.full_like(v, limits.joint_acceleration), np.full_like(v, limits.joint_jerk)
+    per_joint = (
+        np.broadcast_to(np.asarray(x, np.float64), v.shape).copy()
+        for x in (limits.joint_acceleration, limits.joint_jerk)
+    )
+    return (v, *per_joint)
 
 
 class Move:
@@ -117,83 +121,59 @@ class Move:
         return self.a + s[:, None] * delta, ds[:, None] * delta, dds[:, None] * delta
 
 
-def ramp(delta: np.ndarray, slope: np.ndarray, h: float):
-    """The least-peak-acceleration start from rest: per joint, covering `delta` [J] in h s and arriving at
-    velocity `slope` [J], accelerating at a and then at -a, switching at tau (the bang-bang profile; 2.41 v / h
-    at a constant speed v, where the cubic needs 4 v / h). Returns (a [J], tau [J], ok [J]): ok where such a
-    profile exists with 0 <= tau <= h (else the cubic is kept)."""
-    b = 4.0 * delta - 2.0 * slope * h
-    root = np.sqrt(b * b + 4.0 * h * h * slope * slope)
-    a = np.where(delta >= 0, b + root, b - root) / (2.0 * h * h)  # the root of the sign of the move
-    safe = np.where(a != 0, a, 1.0)
-    tau = np.where(a != 0, 0.5 * (slope / safe + h), 0.5 * h)
-    ok = (tau >= 0) & (tau <= h) & ((a != 0) | (slope == 0))
-    return a, tau, ok
-
-
-def _ramp_values(a, tau, t):
-    """(position change, velocity, acceleration) [K, J] of `ramp`'s profile at times t [K] from its start."""
-    t = t[:, None]
-    first = t <= tau
-    late = t - tau
-    p = np.where(first, 0.5 * a * t * t, 0.5 * a * tau * tau + a * tau * late - 0.5 * a * late * late)
-    v = np.where(first, a * t, a * tau - a * late)
-    return p, v, np.where(first, a, -a) * np.ones_like(t)
+def laying_slopes(times: np.ndarray, q: np.ndarray, lower=None, upper=None) -> np.ndarray:
+    """The joints' velocities [M, J] (rad/s) at a laying's knots, joints q [M, J] at times [M] s: per joint,
+    the C2 cubic spline's through them, clamped to rest at both ends (of all interpolants that start and
+    stop at rest, the one of least integrated squared acceleration; it also follows a smooth joint path
+    closest, O(h^4)); for a joint whose spline leaves [lower, upper] [J] between knots, PCHIP's, whose cubic
+    stays between its two knots' values, so within the limits that hold at them. 0 at both ends."""
+    times, q = np.asarray(times, np.float64), np.asarray(q, np.float64)
+    slopes = np.zeros_like(q)
+    if len(times) < 3:
+        return slopes
+    for j in range(q.shape[1]):
+        spline = CubicSpline(times, q[:, j], bc_type="clamped")
+        slopes[:, j] = spline(times, 1)
+        if lower is None:
+            continue
+        turns = spline.derivative().roots(extrapolate=False)  # where the spline peaks between knots
+        values = np.concatenate([q[:, j], spline(turns)])
+        if values.min() < lower[j] or values.max() > upper[j]:
+            slopes[:, j] = PchipInterpolator(times, q[:, j]).derivative()(times)
+    slopes[0] = slopes[-1] = 0.0
+    return slopes
 
 
 class Laying:
-    """A tool-path laid: its waypoint poses [M, 9] at times [M] s. The joints: a monotone cubic (PCHIP's
-    slopes) between waypoints, and in the first and last segment, where the roller starts and stops at rest,
-    `ramp`'s least-peak profile up to (and down from) the cubic's speed wherever it exists (else the cubic,
-    its slope 0 there)."""
+    """A tool-path laid: the AIR's poses [K, 9] at times [K] s, its waypoints' and the knots between them
+    (planning/laying.py), joined joint by joint by Hermite cubics with `laying_slopes`' velocities, the
+    joint limits `lower`, `upper` [6] rad (None: unlimited). At rest at both ends; the base stands still."""
 
     kind = "laying"
 
-    def __init__(self, path: int, times, poses):
+    def __init__(self, path: int, times, poses, lower=None, upper=None):
         self.path = int(path)
         self.times, self.poses = np.asarray(times, np.float64), np.asarray(poses, np.float64)
         self.t0, self.t1 = float(self.times[0]), float(self.times[-1])
         self.a, self.b = self.poses[0], self.poses[-1]
-        self._spline, self._ramps = None, []
+        self._spline = None
         if len(self.times) > 1:
-            q, t = self.poses[:, 3:], self.times
-            slopes = PchipInterpolator(t, q).derivative()(t) if len(t) > 2 else np.zeros_like(q)
-            slopes[0] = slopes[-1] = 0.0
-            self._spline = CubicHermiteSpline(t, q, slopes)
-            # (segment start, its other end's time, sign of time: +1 forward from the first waypoint, -1
-            # backward from the last) and the profile; one segment alone starts and stops at rest.
-            h = t[1] - t[0]
-            self._ramps.append((t[0], q[0], 1.0, *ramp(q[1] - q[0], slopes[1], h)))
-            if len(t) > 2:
-                h = t[-1] - t[-2]
-                self._ramps.append((t[-1], q[-1], -1.0, *ramp(q[-2] - q[-1], -slopes[-2], h)))
+            q = self.poses[:, 3:]
+            self._spline = CubicHermiteSpline(self.times, q, laying_slopes(self.times, q, lower, upper))
 
     def evaluate(self, t: np.ndarray):
+        """(c, c', c'') [K, 9] at times t [K] (held at the ends outside [t0, t1])."""
         t = np.asarray(t, np.float64)
         c = np.broadcast_to(self.a, (len(t), N_CONFIG)).copy()
         v, acc = np.zeros_like(c), np.zeros_like(c)
         if self._spline is None:
             return c, v, acc
         tt = np.clip(t, self.t0, self.t1)
-        c[:, 3:], v[:, 3:], acc[:, 3:] = self._spline(tt), self._spline(tt, 1), self._spline(tt, 2)
-        for (origin, q0, sign, a, tau, ok), inside in zip(self._ramps, self._segments(tt)):
-            if not inside.any() or not ok.any():
-                continue
-            u = sign * (tt[inside] - origin)  # time from the waypoint where the roller is at rest
-            dp, dv, da = _ramp_values(a, tau, u)
-            rows = np.flatnonzero(inside)
-            cols = 3 + np.flatnonzero(ok)
-            c[np.ix_(rows, cols)] = (q0 + dp)[:, ok]
-            v[np.ix_(rows, cols)] = (sign * dv)[:, ok]
-            acc[np.ix_(rows, cols)] = da[:, ok]
+        inside = (t >= self.t0) & (t <= self.t1)
+        c[:, 3:] = self._spline(tt)
+        v[:, 3:] = self._spline(tt, 1) * inside[:, None]
+        acc[:, 3:] = self._spline(tt, 2) * inside[:, None]
         return c, v, acc
-
-    def _segments(self, tt):
-        """[K] masks of the first segment's times and (with 3 waypoints or more) the last's."""
-        t = self.times
-        if len(t) == 2:
-            return [np.ones(len(tt), bool)]
-        return [tt <= t[1], tt >= t[-2]]
 
 
 @dataclass
@@ -240,6 +220,25 @@ class MoveData:
     b: tuple[float, ...]
 
 
+@dataclass(frozen=True)
+class LayingData:
+    """A laying as a plan file holds it: its tool-path's id, the knot times [K] s (its waypoints' step times
+    among them) and the joints [K][6] rad there; the base stands where the plan's steps put it."""
+
+    path: str
+    times: tuple[float, ...]
+    joints: tuple[tuple[float, ...], ...]
+
+
+def laying_data(visits, ids) -> list[LayingData]:
+    """One AIR's layings as a plan file holds them, from its visits with their knots [(k, times [K], poses
+    [K, 9])] and the tool-paths' ids."""
+    return [
+        LayingData(ids[k], tuple(float(x) for x in times), tuple(tuple(float(x) for x in p[3:]) for p in poses))
+        for k, times, poses in visits
+    ]
+
+
 def move_data(motion: AirMotion) -> list[MoveData]:
     """An AIR's moves (its pieces but the layings, which the plan's steps give)."""
     return [
@@ -279,10 +278,10 @@ def unwrapped(visits):
     return out
 
 
-def assemble(visits, moves: list[MoveData], limits: MotionLimits, joint_velocity, rest=None) -> AirMotion:
-    """One AIR's motion from its tool-paths' visits [(k, times [M], poses [M, 9])] (`unwrapped` here) and its
-    moves, in time order (what a plan file holds; planner and validator both read the motion so); `rest` [9]
-    where it stands if it has neither."""
-    pieces = [Laying(k, times, poses) for k, times, poses in unwrapped(visits) if len(times)]
+def assemble(visits, moves: list[MoveData], limits: MotionLimits, joint_velocity, rest=None, lower=None, upper=None):
+    """One AIR's AirMotion from its tool-paths' visits [(k, times [M], poses [M, 9])] (`unwrapped` here) and
+    its moves, in time order (what a plan file holds; planner and validator both read the motion so); `rest`
+    [9] where it stands if it has neither; `lower`, `upper` [6] the joint limits (rad) the layings keep to."""
+    pieces = [Laying(k, times, poses, lower, upper) for k, times, poses in unwrapped(visits) if len(times)]
     pieces += [Move(m.kind, m.t0, m.t1, m.a, m.b, limits, joint_velocity) for m in moves]
     return AirMotion(sorted(pieces, key=lambda p: (p.t0, p.t1)), None if rest is None else np.asarray(rest, float))

@@ -7,8 +7,10 @@ AIR: joint limits; joint velocity and acceleration against their limits, and the
 accelerations; self, inter-AIR, part, obstacle, floor and fixture clearances. The roller's spheres are held
 against the part too, except while it lays a tool-path, retracts from it or approaches it (it presses on
 the part, or leaves or meets it along the normal). Per AIR, over its pieces: a piece that starts away from
-where the one before ended (`continuity`), and a transition whose moves need more time than they have
-(`transition_time`, with the wait that would fit it).
+where the one before ended, or a motion away from the plan's pose at a step (`continuity`), and a
+transition whose moves need more time than they have (`transition_time`, with the wait that would fit it).
+Between the waypoints of every tool-path (`roller_tracking`): the roller's distance across the tool-path
+and its compaction D, against their bounds, and its yaw and roll, reported.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from fpjax.errors import InputError, key_path
 from fpjax.planning.execution import schedule_visits
-from fpjax.planning.motion import KINDS, ON_PART, AirMotion, MotionLimits, air_visits, assemble
+from fpjax.planning.laying import Reference
+from fpjax.planning.motion import KINDS, ON_PART, AirMotion, MotionLimits, air_visits, assemble, coordinate_limits
 from fpjax.planning.validate import (
     CONSTRAINTS,
     PartModel,
@@ -32,6 +36,10 @@ from fpjax.planning.validate import (
 ANCHOR = 10  # samples: the part's exact clearance at every ANCHOR-th one, bounded in between (`_part_clearances`)
 MAX_DIVISION = 64  # an interval of the coarse grid is divided at most this many times (`samples`)
 JUMP = 1e-9  # m and rad: a piece starts where the one before it ended, within this (`continuity`)
+TIME_MATCH = 1e-9  # s: a laying's knot time that is a waypoint's step time equals it within this
+TRACK_SAMPLES = 8  # samples at least inside each segment of a tool-path (`roller_tracking`)
+LATERAL_BOUND = 5e-4  # m: the roller's largest distance across the tool-path between waypoints (docs/model.md)
+DEFORMATION_SLACK = 1e-4  # m: D between waypoints within its range by MODEL.md's 0.1 mm on the roller's point
 CHUNK = 4096  # samples measured at once (memory: CHUNK x AIRs x spheres x AIRs x spheres floats)
 MOTION_CONSTRAINTS = (
     "joint_limit_margin",
@@ -42,6 +50,11 @@ MOTION_CONSTRAINTS = (
     "yaw_rate",
     "yaw_acceleration",
     *CONSTRAINTS[CONSTRAINTS.index("self_clearance") : CONSTRAINTS.index("fixture_clearance") + 1],  # the steps'
+    "roller_lateral",
+    "roller_deformation_min",
+    "roller_deformation_max",
+    "roller_yaw",
+    "roller_roll",
     "transition_time",
     "continuity",
 )
@@ -113,6 +126,7 @@ def check_motion(
     radii = sp.radii
     roller, not_base = names == "roller", names != "base_top"
     velocity = robot.joint_velocity(limits.joint_velocity)
+    _, acceleration, _ = coordinate_limits(limits, velocity)
     worst: dict[str, float] = {}
     failing: dict[tuple, list] = {}  # (constraint, air, other) -> [(time, value, bound, sample)]
     count, spacing, fixture = 0, np.inf, {}
@@ -147,7 +161,7 @@ def check_motion(
         take("joint_velocity", np.max(np.abs(v[..., 3:]) / velocity, -1), 1 + RATIO_TOLERANCE, "max", t)
         take(
             "joint_acceleration",
-            np.max(np.abs(a[..., 3:]), -1) / limits.joint_acceleration,
+            np.max(np.abs(a[..., 3:]) / acceleration, -1),
             1 + RATIO_TOLERANCE,
             "max",
             t,
@@ -289,15 +303,64 @@ def _doing(motion: AirMotion, t: float, labels) -> str:
     return "holding"
 
 
-def plan_motions(plan, waypoint_of) -> list[AirMotion]:
-    """Every AIR's motion as a PlanData holds it: its layings from the steps (waypoint_of[t][i] = (k, m) or
-    None, `validate.resolve`) and its `motion`'s moves."""
+def plan_motions(plan, waypoint_of, labels=None, file: str = "plan") -> list[AirMotion]:
+    """Every AIR's motion as a PlanData holds it: its layings' knots on the bases of its steps
+    (waypoint_of[t][i] = (k, m) or None, `validate.resolve`; `labels` the tool-paths' ids) and its moves.
+    A laying that is not the AIR's next tool-path by the steps, or lacks one of its waypoints' step times
+    among its knot times, is an InputError naming `motion.layings[i][j]`."""
     velocity = plan.robot.joint_velocity(plan.motion.limits.joint_velocity)
     visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
     rests = np.concatenate([plan.bases[0], plan.joints[0]], axis=-1)  # an AIR with nothing to lay stays there
-    return [
-        assemble(v, list(m), plan.motion.limits, velocity, rest) for v, m, rest in zip(visits, plan.motion.moves, rests)
-    ]
+    out = []
+    for i, (air, moves, rest) in enumerate(zip(visits, plan.motion.moves, rests)):
+        layings = plan.motion.layings[i]
+        if len(layings) != len(air):
+            raise InputError(
+                file, key_path("motion.layings", i), f"expected {len(air)} layings, as the steps", len(layings)
+            )
+        dense = []
+        for j, ((k, times, poses), lay) in enumerate(zip(air, layings)):
+            where = key_path(key_path("motion.layings", i), j)
+            if labels is not None and lay.path != labels[k]:
+                raise InputError(
+                    file, f"{where}.path", f"expected {labels[k]}, the AIR's next tool-path by the steps", lay.path
+                )
+            knot_times = np.asarray(lay.times)
+            at = np.searchsorted(knot_times, times - TIME_MATCH)
+            if np.any(at >= len(knot_times)) or np.any(
+                np.abs(knot_times[np.minimum(at, len(knot_times) - 1)] - times) > TIME_MATCH
+            ):
+                raise InputError(
+                    file,
+                    f"{where}.times",
+                    "expected every step time of the tool-path's waypoints among them",
+                    list(times),
+                )
+            base = np.broadcast_to(poses[0, :3], (len(knot_times), 3))
+            dense.append((k, knot_times, np.concatenate([base, np.asarray(lay.joints)], axis=1)))
+        lower, upper = plan.robot.lower, plan.robot.upper
+        out.append(assemble(dense, list(moves), plan.motion.limits, velocity, rest, lower, upper))
+    return out
+
+
+def step_mismatches(plan, motions, waypoint_of) -> list[dict]:
+    """Where an AIR's motion at a step's time is not its pose in the step (the plan's two parts disagree):
+    one `continuity` row per AIR, at its largest difference above JUMP (m and rad)."""
+    rows = []
+    for i, motion in enumerate(motions):
+        steps = [t for t in range(len(plan.times)) if waypoint_of[t][i] is not None]
+        if not steps:
+            continue
+        got = motion.evaluate(plan.times[steps])[0]
+        want = np.concatenate([plan.bases[steps, i], plan.joints[steps, i]], axis=-1)
+        diff = np.abs(got - want)
+        diff[:, 2] = np.abs(np.arctan2(np.sin(diff[:, 2]), np.cos(diff[:, 2])))
+        worst = diff.max(axis=1)
+        if worst.max() > JUMP:
+            s = int(np.argmax(worst))
+            row = {"constraint": "continuity", "time": float(plan.times[steps[s]]), "value": float(worst[s])}
+            rows.append({"air": i, **row, "bound": JUMP, "doing": f"at step {steps[s]}, off its pose"})
+    return rows
 
 
 def validate_all(plan, part, file: str = "plan", model: PartModel | None = None) -> dict:
@@ -309,7 +372,32 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
         return report
     waypoint_of, _ = resolve(plan, part, file)
     labels = list(part.instance.ids)
-    motion = check_motion(plan.robot, plan.base_z, plan_motions(plan, waypoint_of), model, plan.motion.limits, labels)
+    motions = plan_motions(plan, waypoint_of, labels, file)
+    motion = check_motion(plan.robot, plan.base_z, motions, model, plan.motion.limits, labels)
+    inst = part.instance
+    counts = inst.n_waypoints
+    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
+    tracks = roller_tracking(
+        plan.robot,
+        plan.base_z,
+        motions,
+        [[(k, t) for k, t, _ in air] for air in visits],
+        [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)],
+        [inst.normals[k, : counts[k]] for k in range(inst.n_paths)],
+        plan.motion.limits.sample_time,
+    )
+    worst, rows = tracking_rows(tracks, tuple(plan.deformation), labels)
+    mismatched = step_mismatches(plan, motions, waypoint_of)
+    if mismatched:
+        worst["continuity"] = max([motion["worst"].get("continuity", 0.0)] + [r["value"] for r in mismatched])
+    merged = {**motion["worst"], **worst}
+    motion["worst"] = {k: merged[k] for k in MOTION_CONSTRAINTS if k in merged}
+    if rows or mismatched:
+        motion["violations"] = sorted(
+            motion["violations"] + rows + mismatched,
+            key=lambda r: (r.get("time", -1.0), r["air"], MOTION_CONSTRAINTS.index(r["constraint"])),
+        )
+        motion["feasible"] = False
     waits = {}
     for row in motion["violations"]:
         if row["constraint"] == "transition_time" and row["before"] is not None:
@@ -331,3 +419,93 @@ def _makespan(plan, part, waits) -> float:
     sequences = [[inst.index[p] for p in seq] for seq in plan.sequences]
     due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, waits)
     return max((d[-1].time for d in due if d), default=0.0)
+
+
+def tracking_rows(tracks, deformation: tuple[float, float], labels) -> tuple[dict, list[dict]]:
+    """From `roller_tracking`'s per-AIR samples and the plan's D range: the worst of each measure (lateral
+    and D against their bounds, D's range widened by DEFORMATION_SLACK; yaw and roll reported: see
+    docs/model.md) and one violation row per AIR, tool-path segment and measure where a bound breaks, at
+    its worst sample: {"time", "from", "to", "air", "constraint", "value", "bound", "doing": "laying ID/m"}."""
+    lo, hi = deformation[0] - DEFORMATION_SLACK, deformation[1] + DEFORMATION_SLACK
+    checks = (
+        ("roller_lateral", "lateral", LATERAL_BOUND, "max"),
+        ("roller_deformation_min", "deformation", lo, "min"),
+        ("roller_deformation_max", "deformation", hi, "max"),
+    )
+    worst, rows = {}, []
+    for i, track in enumerate(tracks):
+        if not len(track["time"]):
+            continue
+        for name, key in (("roller_yaw", "yaw"), ("roller_roll", "roll")):
+            worst[name] = max(worst.get(name, 0.0), float(np.abs(track[key]).max()))
+        for name, key, bound, kind in checks:
+            values = track[key]
+            pick = np.max if kind == "max" else np.min
+            worst[name] = float(pick([worst.get(name, pick(values)), pick(values)]))
+            bad = values > bound if kind == "max" else values < bound
+            where = track["path"] * 100000 + track["segment"]  # one row per segment
+            for seg in np.unique(where[bad]):
+                hits = np.flatnonzero(bad & (where == seg))
+                j = hits[np.argmax(values[hits]) if kind == "max" else np.argmin(values[hits])]
+                label = labels[track["path"][j]] if labels else str(track["path"][j])
+                rows.append(
+                    {
+                        "time": float(track["time"][j]),
+                        "from": float(track["time"][hits[0]]),
+                        "to": float(track["time"][hits[-1]]),
+                        "air": i,
+                        "constraint": name,
+                        "value": float(values[j]),
+                        "bound": float(bound),
+                        "doing": f"laying {label}/{track['segment'][j]}",
+                    }
+                )
+    return worst, rows
+
+
+def roller_tracking(robot, base_z, motions, visits, waypoints, normals, sample_time: float):
+    """The roller against the tool-path it lays (laying.Reference: the curve through the waypoints that the
+    laying follows, at its point nearest the roller's centre), between waypoints, every `sample_time` s and
+    at least TRACK_SAMPLES times a segment: `lateral`, the roller centre's distance from the tool-path across it
+    (along y_S; with the roller upright on the surface, its contact point's too), `deformation`, D of
+    MODEL.md with the tool-path's point and normal there, and the yaw and roll errors of MODEL.md against
+    its surface frame. visits: per AIR [(k, the step times [M] s of tool-path k's waypoints)], in order;
+    waypoints and normals [M_k, 3] per tool-path. Returns per AIR a dict of [K] arrays: time, lateral (m),
+    deformation (m), yaw, roll (rad), path (k) and segment (m)."""
+    out = []
+    r = robot.roller_radius
+    keys = ("time", "lateral", "deformation", "yaw", "roll", "path", "segment")
+    for i, motion in enumerate(motions):
+        rows = []
+        for k, times in visits[i]:
+            if len(times) < 2:
+                continue
+            reference = Reference(times, waypoints[k], normals[k])
+            h = np.diff(times)
+            count = np.maximum(TRACK_SAMPLES, np.ceil(h / sample_time).astype(int))
+            t = np.concatenate([times[m] + h[m] * np.arange(1, c) / c for m, c in enumerate(count)])
+            pose = motion.evaluate(t)[0]
+            tf = link_transforms(robot.chain, pose[:, 3:], pose[:, :3], np.full(len(t), base_z[i]))[:, -1]
+            tau = reference.project(tf[:, :3, 3], t)
+            m = np.clip(np.searchsorted(times, tau, side="right") - 1, 0, len(times) - 2)
+            o, frame = reference.frame(tau)
+            away, y_r = tf[:, :3, 3] - o, tf[:, :3, 1]
+            x_s, y_s, z_s = frame[:, :, 0], frame[:, :, 1], frame[:, :, 2]
+            rows.append(
+                (
+                    t,
+                    np.abs(np.sum(away * y_s, -1)),
+                    r + np.sum(away * z_s, -1),  # r - (P^COM - o) . n
+                    np.arcsin(np.clip(np.sum(y_r * x_s, -1), -1, 1)),
+                    np.arcsin(np.clip(np.sum(y_r * z_s, -1), -1, 1)),
+                    np.full(len(t), k),
+                    m,
+                )
+            )
+        out.append(
+            {
+                key: np.concatenate(parts) if rows else np.zeros(0)
+                for key, parts in zip(keys, zip(*rows) if rows else [()] * 7)
+            }
+        )
+    return out

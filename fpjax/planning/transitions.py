@@ -22,11 +22,11 @@ import heapq
 from functools import partial
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from fpjax.kinematics.fk import link_transforms, roller_frame
 from fpjax.kinematics.spheres import self_clearances, world_centers
+from fpjax.planning.laying import LayingPlanner, pose_ik
 from fpjax.planning.motion import (
     DEFAULT_MOTION,
     ON_PART,
@@ -35,6 +35,7 @@ from fpjax.planning.motion import (
     MotionLimits,
     Move,
     air_visits,
+    laying_data,
     move_data,
     unwrapped,
 )
@@ -48,33 +49,13 @@ IK_ITERATIONS = 30
 IK_TOLERANCE = 1e-6  # m: an offset pose is kept when its roller centre is this close to the target
 
 
-def _offset_core(chain, q0, target_p, target_r, lower, upper, weight):
-    def residual(q):
-        t = roller_frame(chain, q)
-        return jnp.concatenate([t[:3, 3] - target_p, weight * (t[:3, :3] - target_r).reshape(-1)])
-
-    def step(jac, r):
-        return jnp.linalg.solve(jac.T @ jac + 1e-9 * jnp.eye(jac.shape[1]), jac.T @ r)
-
-    def body(_, q):
-        r, jac = residual(q), jax.jacfwd(residual)(q)
-        dq = step(jac, r)
-        # A joint at a limit that the step would push past it is held there, the others solve without it.
-        held = ((q <= lower + 1e-12) & (dq > 0)) | ((q >= upper - 1e-12) & (dq < 0))
-        dq = jnp.where(held, 0.0, step(jnp.where(held[None, :], 0.0, jac), r))
-        return jnp.clip(q - dq, lower, upper)
-
-    q = jax.lax.fori_loop(0, IK_ITERATIONS, body, q0)
-    return q, jnp.linalg.norm(roller_frame(chain, q)[:3, 3] - target_p)
-
-
 class Offsetter:
     """The joints that move the roller by a displacement from a pose, its orientation kept where the joint
     limits allow (Gauss-Newton from that pose, inside the limits); compiled once per robot."""
 
     def __init__(self, robot):
         self.robot = robot
-        self._core = jax.jit(partial(_offset_core, robot.chain))
+        self._core = jax.jit(partial(pose_ik, robot.chain, iterations=IK_ITERATIONS))
         self._frame = jax.jit(partial(roller_frame, robot.chain))
 
     def __call__(self, q, yaw: float, shift_world) -> np.ndarray | None:
@@ -85,7 +66,9 @@ class Offsetter:
         shift = np.array([c * dx + s * dy, -s * dx + c * dy, dz])
         t = np.asarray(self._frame(q))
         for weight in ORIENTATION_WEIGHTS:
-            got, err = self._core(q, t[:3, 3] + shift, t[:3, :3], self.robot.lower, self.robot.upper, weight)
+            got, err, _ = self._core(
+                q, np.eye(4), t[:3, 3] + shift, t[:3, :3], self.robot.lower, self.robot.upper, weight
+            )
             if float(err) < IK_TOLERANCE:
                 return np.asarray(got)
         return None
@@ -300,7 +283,7 @@ class TransitionPlanner:
         start = np.concatenate([first[:3], self.carry])
         self._place(pieces, start, self.arrive(first, normals[k0][0], air), 0.0, times0[0], wait_at=0)
         for j, (k, times, poses) in enumerate(visits):
-            pieces.append(Laying(k, times, poses))
+            pieces.append(Laying(k, times, poses, self.robot.lower, self.robot.upper))
             if j + 1 < len(visits):
                 k_next, times_next, poses_next = visits[j + 1]
                 a, b = poses[-1], poses_next[0]
@@ -346,16 +329,24 @@ def _moves_before(knots, pose, count) -> int:
 
 
 def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None):
-    """Every AIR's moves between its tool-paths for a PlanData (fpjax.plan_file) of `part`: a PlanMotion
-    (its `motion`). `model`: the part as the validator measures it (validate.PartModel), when built already."""
+    """Every AIR's motion for a PlanData (fpjax.plan_file) of `part`: a PlanMotion (its `motion`), the
+    layings' knots (planning/laying.py) and the moves between tool-paths. `model`: the part as the validator
+    measures it (validate.PartModel), when built already."""
     from fpjax.plan_file import PlanMotion
     from fpjax.planning.validate import PartModel, resolve
 
     model = model or PartModel.of(part)
     inst = part.instance
     waypoint_of, _ = resolve(plan, part)
-    normals = [inst.normals[k, : inst.n_waypoints[k]] for k in range(inst.n_paths)]
+    counts = inst.n_waypoints
+    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
+    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
     planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, limits)
+    follower = LayingPlanner(plan.robot, limits)
     visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
-    moves = tuple(tuple(move_data(planner.motion(v, normals, i))) for i, v in enumerate(visits))
-    return PlanMotion(limits, moves)
+    moves, layings = [], []
+    for i, v in enumerate(visits):
+        dense, _ = follower.knots(v, float(plan.base_z[i]), waypoints, normals)
+        moves.append(tuple(move_data(planner.motion(dense, normals, i))))
+        layings.append(tuple(laying_data(dense, inst.ids)))
+    return PlanMotion(limits, tuple(moves), tuple(layings))

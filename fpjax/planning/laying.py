@@ -1,0 +1,282 @@
+"""The roller kept on its tool-path between waypoints, and the joints that do it (MODEL.md, "Executable
+motion"; docs/model.md says why each choice).
+
+The tool-path between waypoints (`Reference`): the C2 cubic spline through the waypoints over their step
+times, and through their normals; its surface frame S (x_S the spline's direction made square to the
+normal, z_S = -n). The roller on it (`LayingPlanner.knots`): centre o + (r - D) n + e, orientation S R_rel,
+with D, the solved poses' small residual e and R_rel = S^T R (the roller's frame in the surface frame)
+blended between the waypoints' values (`_shape`), so that the path meets every solved pose exactly.
+Knots every `MotionLimits.knot_spacing` m of chord, evenly along each segment, are solved by inverse
+kinematics on the roller's whole frame (Gauss-Newton, batched and jitted over all of an AIR's segments,
+by continuation from each segment's first waypoint, knot after knot), and joined by motion.Laying's cubic.
+
+The time law: constant speed between waypoints (the step times lay the tool-path at v); from rest over the
+first segment and to rest over the last by `start_law`, its switch chosen per tool-path for the least peak
+joint acceleration along the solved joint path (`LayingPlanner._timed`); one segment alone `rest_to_rest`.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.interpolate import CubicSpline, PchipInterpolator, make_interp_spline
+from scipy.spatial.transform import Rotation, RotationSpline, Slerp
+
+from fpjax.kinematics.fk import roller_frame
+from fpjax.planning.motion import DEFAULT_MOTION, MotionLimits, coordinate_limits
+from fpjax.planning.validate import link_transforms
+
+FOLLOW_ITERATIONS = 12  # Gauss-Newton steps per knot, from a start a few mrad away (converges in 3 to 5)
+ORIENTATION_WEIGHT = 0.3  # m: a rotation-matrix error's weight against a position error in the IK residual.
+# The pitch is held to its blend too, though MODEL.md leaves it free: left free it changes knot by knot
+# and shakes the joints (docs/model.md)
+PROJECT_ITERATIONS = 6  # Newton steps of `Reference.project` (quadratic; from a few cm away, 3 reach 1e-12 m)
+SWITCHES = np.linspace(0.1, 0.9, 17)  # start_law's switches tried at each end of a tool-path, the best kept
+MAX_STEP = 0.1  # rad: the most a Gauss-Newton step moves a joint while following (a knot is 1 cm on)
+BATCH = 256  # knots are solved in batches of a multiple of this many (one compiled shape per multiple)
+
+
+def start_law(switch: float, h: float):
+    """From rest, covering one segment (u from 0 to 1) in h s and arriving at 1 / h, the laying speed after
+    it: the speed rises at a constant rate to its peak (1 + switch) / h at switch * h, then falls at a constant
+    rate to 1 / h (switch = 1 / sqrt 2: the least peak of u'', (1 + sqrt 2) / h^2, where a cubic from rest
+    needs 4 / h^2). Returns (u(s) -> (u, u', u'') [K] at times s [K] from the start, s(u) [K] its inverse)."""
+    T = switch * h
+    peak = (1.0 + switch) / h
+    a1, a2 = peak / T, (peak - 1.0 / h) / (h - T)
+    u_T = 0.5 * a1 * T * T
+
+    def law(s):
+        s = np.clip(np.asarray(s, np.float64), 0.0, h)
+        late = s - T
+        first = s <= T
+        u = np.where(first, 0.5 * a1 * s * s, u_T + peak * late - 0.5 * a2 * late * late)
+        return u, np.where(first, a1 * s, peak - a2 * late), np.where(first, a1, -a2)
+
+    def inverse(u):
+        u = np.clip(np.asarray(u, np.float64), 0.0, 1.0)
+        early = np.sqrt(2.0 * np.minimum(u, u_T) / a1)
+        late = T + (peak - np.sqrt(np.maximum(peak * peak - 2.0 * a2 * (u - u_T), 0.0))) / a2
+        return np.where(u <= u_T, early, late)
+
+    return law, inverse
+
+
+def rest_to_rest(h: float):
+    """A one-segment tool-path: from rest to rest in h s, accelerating at 4 / h^2 to its middle and then
+    decelerating (the least peak of u''). Returns (law, inverse) as `start_law`."""
+
+    def law(s):
+        f = np.clip(np.asarray(s, np.float64), 0.0, h) / h
+        first = f <= 0.5
+        u = np.where(first, 2 * f * f, 1 - 2 * (1 - f) ** 2)
+        return u, np.where(first, 4 * f, 4 * (1 - f)) / h, np.where(first, 4.0, -4.0) / (h * h)
+
+    def inverse(u):
+        u = np.clip(np.asarray(u, np.float64), 0.0, 1.0)
+        return h * np.where(u <= 0.5, np.sqrt(u / 2), 1 - np.sqrt((1 - u) / 2))
+
+    return law, inverse
+
+
+class Reference:
+    """A tool-path as the roller follows it (the module's docstring), from its waypoints' step times [M] s,
+    waypoints [M, 3] m and normals [M, 3]: C2 cubic splines through the waypoints and through their normals
+    over the step times (straight lines with one segment)."""
+
+    def __init__(self, times, waypoints, normals):
+        self.times = np.asarray(times, np.float64)
+        w, n = np.asarray(waypoints, np.float64), np.asarray(normals, np.float64)
+        if len(self.times) > 2:
+            self._point, self._normal = CubicSpline(self.times, w), CubicSpline(self.times, n)
+        else:
+            self._point, self._normal = make_interp_spline(self.times, w, k=1), make_interp_spline(self.times, n, k=1)
+
+    def project(self, points, tau):
+        """tau [K]: where along the tool-path (its constant-speed time) each point [K, 3] is nearest, by
+        Newton's method from the guesses tau [K] (the point's own time: the roller is never a segment away
+        from its place), within the tool-path."""
+        tau = np.asarray(tau, np.float64).copy()
+        for _ in range(PROJECT_ITERATIONS):
+            away = points - self._point(tau)
+            d1, d2 = self._point(tau, 1), self._point(tau, 2)
+            slope = np.sum(d1 * d1, -1) - np.sum(away * d2, -1)
+            tau = np.clip(tau + np.sum(away * d1, -1) / slope, self.times[0], self.times[-1])
+        return tau
+
+    def frame(self, tau):
+        """At constant-speed times tau [K]: (the point o [K, 3] m, the surface frame S [K, 3, 3] of MODEL.md:
+        columns x_S, the laying direction, y_S = z_S x x_S and z_S = -n)."""
+        tau = np.asarray(tau, np.float64)
+        n = self._normal(tau)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        x = self._point(tau, 1)
+        x -= np.sum(x * n, -1, keepdims=True) * n
+        x /= np.linalg.norm(x, axis=-1, keepdims=True)
+        return self._point(tau), np.stack([x, np.cross(-n, x), -n], axis=-1)
+
+
+def pose_ik(
+    chain, q0, root, target_p, target_r, lower, upper, weight, iterations: int = FOLLOW_ITERATIONS, max_step=np.inf
+):
+    """Gauss-Newton from q0 [6] to the roller frame (centre target_p [3], orientation target_r [3, 3]) on a
+    base whose frame is root [4, 4] (the identity: the chain's own), inside [lower, upper] (a joint at a limit that
+    a step would push past it is held there, the others solve without it); `weight` (m) weighs a
+    rotation-matrix error against a position error; a step moves no joint more than max_step rad. Returns
+    (q [6], the centre's distance from target_p m, the largest entry of the orientation's error)."""
+
+    def residual(q):
+        t = roller_frame(chain, q, root)
+        return jnp.concatenate([t[:3, 3] - target_p, weight * (t[:3, :3] - target_r).reshape(-1)])
+
+    def step(jac, r):
+        return jnp.linalg.solve(jac.T @ jac + 1e-12 * jnp.eye(jac.shape[1]), jac.T @ r)
+
+    def body(_, q):
+        r, jac = residual(q), jax.jacfwd(residual)(q)
+        dq = step(jac, r)
+        held = ((q <= lower + 1e-12) & (dq > 0)) | ((q >= upper - 1e-12) & (dq < 0))
+        dq = jnp.where(held, 0.0, step(jnp.where(held[None, :], 0.0, jac), r))
+        dq = dq * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(dq)), 1e-300))
+        return jnp.clip(q - dq, lower, upper)
+
+    q = jax.lax.fori_loop(0, iterations, body, q0)
+    t = roller_frame(chain, q, root)
+    return q, jnp.linalg.norm(t[:3, 3] - target_p), jnp.max(jnp.abs(t[:3, :3] - target_r))
+
+
+class LayingPlanner:
+    """Every AIR's laying knots for a plan's poses (the module's docstring); compiled once per robot."""
+
+    def __init__(self, robot, limits: MotionLimits = DEFAULT_MOTION):
+        self.robot, self.limits = robot, limits
+        self._acceleration = coordinate_limits(limits, robot.joint_velocity(limits.joint_velocity))[1]
+        core = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT, max_step=MAX_STEP)
+        self._solve = jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, None, None)))
+
+    def knots(self, visits, base_z: float, waypoints, normals):
+        """One AIR's visits [(k, times [M], poses [M, 9])] (motion.air_visits, every waypoint of each
+        tool-path, in order) on bases at height base_z m, the tool-paths' waypoints and normals [M_k, 3]:
+        the same visits with the knots in between, (k, times [K], poses [K, 9]), and the largest IK
+        residuals over the knots (the centre's, m; the orientation's, a rotation-matrix entry)."""
+        plans, starts, depth, roots, targets_p, targets_r = [], [], [], [], [], []
+        r = self.robot.roller_radius
+        for k, times, poses in visits:
+            w, nrm = np.asarray(waypoints[k], np.float64), np.asarray(normals[k], np.float64)
+            M = len(times)
+            if M != len(w):
+                raise ValueError(f"tool-path {k}: {M} waypoints visited of {len(w)}")
+            tf = link_transforms(self.robot.chain, poses[:, 3:], poses[:, :3], np.full(M, base_z))
+            frames = tf[:, -1]  # [M, 4, 4]: the solved roller frames
+            centre = frames[:, :3, 3]
+            deformation = r - np.sum((centre - w) * nrm, axis=-1)
+            residual = centre - (w + (r - deformation)[:, None] * nrm)
+            reference = Reference(times, w, nrm)
+            _, surface = reference.frame(times)
+            relative = np.einsum("mji,mjk->mik", surface, frames[:, :3, :3])  # S^T R: pitch, mostly
+            shape = _shape(times, relative, deformation, residual)
+            rows = [(0.0, None)]  # (u: segment index + fraction, knot index in the batch or None: a waypoint)
+            for m in range(M - 1):
+                h = times[m + 1] - times[m]
+                count = max(2, int(np.ceil(np.linalg.norm(w[m + 1] - w[m]) / self.limits.knot_spacing)))
+                u = np.arange(1, count) / count
+                tau = times[m] + u * h  # the knots evenly along the segment
+                o, s_frame = reference.frame(tau)
+                turn, d, e = shape(tau)
+                first = len(starts)
+                starts.extend(np.broadcast_to(poses[m, 3:], (len(u), 6)))  # the first knot's; the rest continue
+                depth.extend(range(len(u)))
+                roots.extend(np.broadcast_to(tf[0, 0], (len(u), 4, 4)))
+                targets_p.extend(o - (r - d)[:, None] * s_frame[:, :, 2] + e)  # z_S = -n
+                targets_r.extend(s_frame @ turn)
+                rows += [(m + u[j], first + j) for j in range(len(u))] + [(m + 1.0, None)]
+            plans.append((k, times, poses, rows))
+        solved, worst = self._continued(starts, np.array(depth, int), roots, targets_p, targets_r)
+        out = []
+        for k, times, poses, rows in plans:
+            waypoint = iter(poses)
+            knots = np.array(
+                [next(waypoint) if j is None else np.concatenate([poses[0, :3], solved[j]]) for _, j in rows]
+            )
+            t, q = self._timed(times, np.array([u for u, _ in rows]), knots[:, 3:])
+            q[[u == int(u) for u, _ in rows]] = poses[:, 3:]  # the waypoints exactly
+            out.append((k, t, np.concatenate([knots[:, :3], q], axis=1)))
+        return out, worst
+
+    def _timed(self, times, where, q):
+        """The knots in time, from where they lie (where [K]: segment index + fraction, waypoints at the
+        whole numbers) and their joints q [K, 6]: inner segments at constant speed; over the first and the
+        last, the `start_law` (mirrored: the stop) of SWITCHES whose joints' peak acceleration is least (as
+        ratios to their limits),
+        from the joint path's own shape (q' u'' + q'' u'^2 along a spline of q over where), its knots moved
+        to even times (joints from that spline: the law would crowd them near rest); one segment alone
+        `rest_to_rest`. Returns (times [K'] s, joints [K', 6])."""
+        M = len(times)
+        h = np.diff(times)
+        m = np.minimum(where.astype(int), M - 2)
+        geometry = CubicSpline(where, q)
+        if M == 2:
+            law, _ = rest_to_rest(h[0])
+            s = np.linspace(0.0, h[0], len(where))
+            return times[0] + s, geometry(law(s)[0])
+        out_t, out_q = times[m] + (where - m) * h[m], q.copy()
+        for end, sign in ((0, 1.0), (M - 2, -1.0)):
+            s = np.linspace(0.0, h[end], 201)
+            best, pick = np.inf, None
+            for switch in SWITCHES:
+                law, _ = start_law(switch, h[end])
+                u, du, ddu = law(s)
+                at = u if sign > 0 else M - 1 - u  # the stop: the start backwards from the last waypoint
+                acc = geometry(at, 1) * (sign * ddu)[:, None] + geometry(at, 2) * (du * du)[:, None]
+                peak = float(np.max(np.abs(acc) / self._acceleration))
+                if peak < best - 1e-12:
+                    best, pick = peak, law
+            inside = np.flatnonzero((where > end) & (where < end + 1))
+            even = np.linspace(0.0, h[end], len(inside) + 2)[1:-1]  # from the segment's rest end
+            u = pick(even)[0]
+            if sign > 0:
+                out_t[inside], out_q[inside] = times[0] + even, geometry(u)
+            else:
+                out_t[inside], out_q[inside] = (times[-1] - even)[::-1], geometry(M - 1 - u)[::-1]
+        return out_t, out_q
+
+    def _continued(self, starts, depth, roots, targets_p, targets_r):
+        """The knots' IK by continuation along each segment: the knots at depth d (the d-th of their segment,
+        depth [K]) solved together, each from the one before it (the first from its segment's waypoint,
+        starts [K, 6]), so that a knot 1 cm on keeps its branch of the arm's inverse kinematics; steps of at
+        most MAX_STEP rad. Batches padded to a multiple of BATCH. Returns (q [K, 6], (the worst position
+        m, orientation))."""
+        K = len(starts)
+        q = np.asarray(starts, np.float64).reshape(K, -1).copy()
+        if K == 0:
+            return q, (0.0, 0.0)
+        roots, targets_p, targets_r = (np.asarray(a, np.float64) for a in (roots, targets_p, targets_r))
+        position, rotation = np.zeros(K), np.zeros(K)
+        for d in range(int(depth.max()) + 1):
+            lanes = np.flatnonzero(depth == d)
+            start = q[lanes] if d == 0 else q[lanes - 1]  # a segment's knots lie in order in the lists
+            pad = np.concatenate([lanes, np.full(BATCH * int(np.ceil(len(lanes) / BATCH)) - len(lanes), lanes[0])])
+            first = np.concatenate([start, start[:1].repeat(len(pad) - len(lanes), 0)])
+            got = self._solve(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
+            q[lanes], position[lanes], rotation[lanes] = (np.asarray(g)[: len(lanes)] for g in got)
+        return q, (float(position.max()), float(rotation.max()))
+
+
+def _shape(times, relative, deformation, residual):
+    """The roller's orientation in the surface frame, D and the residual e along a tool-path, as functions
+    of the constant-speed time tau, from the waypoints' values at their step times [M] (relative [M, 3, 3]
+    = S^T R, deformation [M], residual [M, 3]): the orientation by a C2 rotation spline (with the surface
+    frame, C2 in its normal and C1 in its direction, the roller turns without a jump in angular velocity
+    at a waypoint); D and e by monotone cubics (PCHIP), which stay between their values at the two
+    waypoints, so within D's bounds and the 0.1 mm. One segment: straight blends. Returns f(tau [K]) -> (S^T R [K, 3, 3], D [K], e [K, 3])."""
+    rotation = Rotation.from_matrix(relative)
+    if len(times) == 2:
+        turn = Slerp(times, rotation)
+        press, fit = make_interp_spline(times, deformation, k=1), make_interp_spline(times, residual, k=1)
+    else:
+        turn = RotationSpline(times, rotation)
+        press, fit = PchipInterpolator(times, deformation), PchipInterpolator(times, residual)
+    return lambda tau: (turn(tau).as_matrix(), press(tau), fit(tau))

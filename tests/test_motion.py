@@ -846,7 +846,7 @@ def test_a_roller_off_its_tool_path_between_waypoints_is_caught(patch_motion, ro
     assert all(r["air"] == 1 and r["doing"].startswith(f"laying {labels[k]}/") for r in rows)
 
 
-def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot):
+def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot, tmp_path):
     # The check divides each joint's acceleration by its own limit: with joint 6 held to 0.2 rad/s^2 the
     # worst ratio is the largest of |a_j| / limit_j over the check's own samples, computed here directly.
     part, model, plan, motions = patch_motion
@@ -856,3 +856,7 @@ def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot):
     ratio = max(np.max(np.abs(got[3][..., 3:]) / per_joint) for _, got in samples(motions, limits, robot, plan.base_z))
     assert report["worst"]["joint_acceleration"] == pytest.approx(ratio, rel=1e-12) and ratio > 1
     assert any(r["constraint"] == "joint_acceleration" for r in report["violations"])
+    from fpjax.plan_file import load_plan, save_plan  # the plan file keeps them per joint
+
+    save_plan(dataclasses.replace(plan, motion=dataclasses.replace(plan.motion, limits=limits)), tmp_path / "p.json")
+    assert load_plan(tmp_path / "p.json").motion.limits == limits

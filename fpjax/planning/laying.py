@@ -209,11 +209,10 @@ class LayingPlanner:
     def _timed(self, times, where, q):
         """The knots in time, from where they lie (where [K]: segment index + fraction, waypoints at the
         whole numbers) and their joints q [K, 6]: inner segments at constant speed; over the first and the
-        last, the `start_law` (mirrored: the stop) of SWITCHES whose joints' peak acceleration is least (as
-        ratios to their limits),
-        from the joint path's own shape (q' u'' + q'' u'^2 along a spline of q over where), its knots moved
-        to even times (joints from that spline: the law would crowd them near rest); one segment alone
-        `rest_to_rest`. Returns (times [K'] s, joints [K', 6])."""
+        last, the `start_law` (mirrored: the stop) of SWITCHES whose joints' peak acceleration, as ratios to
+        their limits, is least along the joint path's own shape (q' u'' + q'' u'^2, a spline of q over
+        where), its knots moved to even times (their joints from that spline: the law would crowd them near
+        rest); one segment alone `rest_to_rest`. Returns (times [K] s, joints [K, 6])."""
         M = len(times)
         h = np.diff(times)
         m = np.minimum(where.astype(int), M - 2)

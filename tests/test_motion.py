@@ -148,20 +148,79 @@ def test_a_tool_path_starts_from_rest_and_reaches_the_laying_speed_on_time(switc
     np.testing.assert_allclose(inverse(u), s, atol=1e-9)
 
 
+def timed_turning(waypoints: int, joint: int, through: float):
+    """A joint path over `waypoints` waypoints 0.8 s apart, 10 knots a segment, joint `joint` at
+    (0.6 / through) w^2 up to w = through and straight on after, and LayingPlanner._timed of it, which
+    must keep the waypoints exactly. Returns (planner, times, where, q, knot times, knot joints)."""
+    from fpjax.planning.laying import LayingPlanner
+
+    planner = LayingPlanner(load_robot())
+    times = np.arange(waypoints) * 0.8
+    where = np.linspace(0, waypoints - 1, 10 * (waypoints - 1) + 1)
+    q = np.zeros((len(where), 6))
+    a = 0.6 / through
+    q[:, joint] = np.where(where < through, a * where**2, a * through**2 + 2 * a * through * (where - through))
+    t, got = planner._timed(times, where, q)
+    np.testing.assert_allclose(t[::10], times, atol=1e-12)
+    np.testing.assert_allclose(got[::10], q[::10], atol=1e-12)
+    return planner, times, where, q, t, got
+
+
+def test_of_the_starts_tried_the_one_whose_laying_needs_least_is_kept():
+    # A joint path that turns all through its first two segments (q = 0.3 w^2 for w < 2, then straight),
+    # 6 waypoints: the start within the first segment (the best switch by the law's own peak) and the start
+    # over two segments are laid through their knots; the knots kept are those of the one whose Laying
+    # needs less acceleration over the start, sampled finely here, and pass every waypoint on time.
+    planner, times, where, q, t, got = timed_turning(6, 2, 2.0)
+
+    def peak(t, joints, until):
+        lay = Laying(0, t, np.concatenate([np.zeros((len(t), 3)), joints], 1))
+        return np.abs(lay.evaluate(np.linspace(0, until, 8001))[2][:, 5]).max()
+
+    from scipy.interpolate import CubicSpline
+
+    geometry = CubicSpline(where, q)
+    linear = times[np.minimum(where.astype(int), 4)] + (where - np.minimum(where.astype(int), 4)) * 0.8
+    tried = []
+    for spans, law in planner._starts(geometry, times, 1.0):
+        tt, qq, _ = planner._laid(linear, q.copy(), where, times, geometry, spans, law, 1.0, 6)
+        tried.append((peak(tt, qq, 0.8 * (spans[-1] + 1)), peak(tt, qq, 1.6)))
+    assert len(tried) == 2  # within the first segment, and over two
+    kept = min(tried)  # the one whose laying needs less over its own segments
+    assert peak(t, got, 1.6) == pytest.approx(kept[1], rel=1e-9)
+
+
+def test_a_start_over_two_segments_passes_its_waypoints_on_time():
+    # Hand-worked: from rest, w reaches 1 (the second waypoint) at h0 with speed c / h0 segments per s
+    # (c laying speeds), and 2 at h0 + h1 with 1 / h1 (the laying speed); between, the speed is piecewise
+    # linear through the turns, its acceleration piecewise constant; w' against finite differences of w.
+    from fpjax.planning.laying import two_segment_laws
+
+    h0, h1 = 0.8, 0.9
+    s = np.linspace(0, h0 + h1, 170001)
+    w, dw, ddw, valid = two_segment_laws([0.3, 0.85], [1.4, 1.65], [0.5, 0.8], h0, h1, s)
+    assert valid.all() and w.shape == (2, 170001)
+    at = np.searchsorted(s, [h0])[0]
+    for row, c in zip(range(2), (1.4, 1.65)):
+        assert w[row, 0] == 0 and dw[row, 0] == 0
+        assert w[row, at] == pytest.approx(1.0, abs=1e-12) and w[row, -1] == pytest.approx(2.0, abs=1e-12)
+        assert dw[row, at - 1] == pytest.approx(c / h0, rel=1e-4) and dw[row, at + 1] == pytest.approx(c / h1, rel=1e-4)
+        assert dw[row, -1] == pytest.approx(1 / h1, rel=1e-12)
+        ds = s[1] - s[0]
+        keep = np.ones(len(s), bool)
+        keep[[0, at - 1, at, at + 1, -1]] = False  # the ends, and the jump in w' units at the second waypoint
+        np.testing.assert_allclose(np.gradient(w[row], ds)[keep], dw[row, keep], atol=2e-3)  # kinks at turns
+        assert len(np.unique(np.round(ddw[row], 9))) == 4  # four pieces of constant acceleration
+    assert not two_segment_laws([0.5], [3.0], [0.5], h0, h1, s[:3])[3][0]  # too fast to pass: no law
+
+
 def test_the_start_law_is_chosen_for_the_least_joint_acceleration():
     # A joint path that turns hard near the first waypoint (q = 0.6 u^2 over the first segment, u^2 term
     # dominant) is best started with the speed peak early (little overshoot past the laying speed); the
     # knots' times follow the law chosen, and the spline through them reaches each knot at its time.
-    from fpjax.planning.laying import SWITCHES, LayingPlanner, start_law
+    from fpjax.planning.laying import SWITCHES, start_law
 
-    planner = LayingPlanner(load_robot())
-    times = np.array([0.0, 0.8, 1.6, 2.4])
-    where = np.linspace(0, 3, 31)
-    q = np.zeros((31, 6))
-    q[:, 0] = np.where(where < 1, 0.6 * where**2, 0.6 + 1.2 * (where - 1))
-    got_t, got_q = planner._timed(times, where, q)
-    np.testing.assert_allclose(got_t[::10], times, atol=1e-12)
-    np.testing.assert_allclose(got_q[::10], q[::10], atol=1e-12)
+    _, times, where, q, got_t, got_q = timed_turning(4, 0, 1.0)
     peaks = []
     for switch in SWITCHES:
         law, _ = start_law(switch, 0.8)

@@ -26,7 +26,7 @@ from scipy.interpolate import CubicSpline, PchipInterpolator, make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
 from fpjax.kinematics.fk import roller_frame
-from fpjax.planning.motion import DEFAULT_MOTION, MotionLimits, coordinate_limits
+from fpjax.planning.motion import DEFAULT_MOTION, Laying, MotionLimits, coordinate_limits
 from fpjax.planning.validate import link_transforms
 
 FOLLOW_ITERATIONS = 12  # Gauss-Newton steps per knot, from a start a few mrad away (converges in 3 to 5)
@@ -35,6 +35,8 @@ ORIENTATION_WEIGHT = 0.3  # m: a rotation-matrix error's weight against a positi
 # and shakes the joints (docs/model.md)
 PROJECT_ITERATIONS = 6  # Newton steps of `Reference.project` (quadratic; from a few cm away, 3 reach 1e-12 m)
 SWITCHES = np.linspace(0.1, 0.9, 17)  # start_law's switches tried at each end of a tool-path, the best kept
+TURNS = np.linspace(0.1, 0.9, 5)  # two_segment_laws' f0 and f1 tried (tool-paths of 5 waypoints or more)
+PASSING = np.linspace(0.6, 1.8, 7)  # and its c: the speed at the second waypoint, in laying speeds
 MAX_STEP = 0.1  # rad: the most a Gauss-Newton step moves a joint while following (a knot is 1 cm on)
 BATCH = 256  # knots are solved in batches of a multiple of this many (one compiled shape per multiple)
 
@@ -63,6 +65,32 @@ def start_law(switch: float, h: float):
         return np.where(u <= u_T, early, late)
 
     return law, inverse
+
+
+def two_segment_laws(f0, c, f1, h0: float, h1: float, s):
+    """From rest over two segments (where w from 0 to 2, the first h0 s long, the second h1 s), passing the
+    second waypoint (w = 1) on time at c times the laying speed and reaching the laying speed at the third:
+    in each segment the speed changes linearly to a turn at f0 h0 (f1 h1 into the second), then linearly to
+    its end speed (each segment's length covered in its time). The laws [C] of f0, c, f1 [C] at times s
+    [S] from the start: (w, w', w'') [C, S] (w' in segments per s: the speed jumps by h0 / h1 at the second
+    waypoint, where the roller's does not), and [C] whether each law is valid (its turning speeds above 0)."""
+    f0, c, f1 = (np.asarray(x, np.float64)[:, None] for x in (f0, c, f1))
+    p0 = (2.0 - c * (1.0 - f0)) / h0  # the first segment's area is 1
+    p1 = (1.0 + f1 - c * f1) / h1  # the second's too
+    edges = [np.zeros_like(f0), f0 * h0, np.full_like(f0, h0), h0 + f1 * h1, np.full_like(f0, h0 + h1)]
+    starts = [np.zeros_like(f0), p0, c / h1, p1]
+    ends = [p0, c / h0, p1, np.full_like(f0, 1.0 / h1)]
+    s = np.clip(np.asarray(s, np.float64)[None, :], 0.0, h0 + h1)
+    w, dw, ddw, base = (np.zeros((len(f0), s.shape[1])) for _ in range(4))
+    for i in range(4):
+        span = edges[i + 1] - edges[i]
+        a = (ends[i] - starts[i]) / span
+        inside = (s >= edges[i]) & ((s < edges[i + 1]) | (i == 3))
+        x = s - edges[i]
+        w = np.where(inside, base + starts[i] * x + 0.5 * a * x * x, w)
+        dw, ddw = np.where(inside, starts[i] + a * x, dw), np.where(inside, a, ddw)
+        base = base + starts[i] * span + 0.5 * a * span * span
+    return w, dw, ddw, ((p0 > 0) & (p1 > 0))[:, 0]
 
 
 def rest_to_rest(h: float):
@@ -222,25 +250,74 @@ class LayingPlanner:
             s = np.linspace(0.0, h[0], len(where))
             return times[0] + s, geometry(law(s)[0])
         out_t, out_q = times[m] + (where - m) * h[m], q.copy()
-        for end, sign in ((0, 1.0), (M - 2, -1.0)):
-            s = np.linspace(0.0, h[end], 201)
-            best, pick = np.inf, None
-            for switch in SWITCHES:
-                law, _ = start_law(switch, h[end])
-                u, du, ddu = law(s)
-                at = u if sign > 0 else M - 1 - u  # the stop: the start backwards from the last waypoint
-                acc = geometry(at, 1) * (sign * ddu)[:, None] + geometry(at, 2) * (du * du)[:, None]
-                peak = float(np.max(np.abs(acc) / self._acceleration))
-                if peak < best - 1e-12:
-                    best, pick = peak, law
-            inside = np.flatnonzero((where > end) & (where < end + 1))
-            even = np.linspace(0.0, h[end], len(inside) + 2)[1:-1]  # from the segment's rest end
-            u = pick(even)[0]
-            if sign > 0:
-                out_t[inside], out_q[inside] = times[0] + even, geometry(u)
-            else:
-                out_t[inside], out_q[inside] = (times[-1] - even)[::-1], geometry(M - 1 - u)[::-1]
+        for sign in (1.0, -1.0):
+            options = self._starts(geometry, times, sign)
+            # The laws' own peaks ignore the spline through the knots, which rounds each jump in u'' (down for
+            # one segment, up for two, by up to a quarter): the option kept is the one whose laying needs less.
+            laid = [self._laid(out_t, out_q, where, times, geometry, spans, law, sign, M) for spans, law in options]
+            peaks = [p for _, _, p in laid]
+            out_t, out_q, _ = laid[int(np.argmin(peaks))]
         return out_t, out_q
+
+    def _starts(self, geometry, times, sign):
+        """The starts tried at a tool-path's first waypoint (sign 1) or, mirrored, its last (sign -1), along
+        the joint path `geometry` (a spline of q over where) with waypoints at times [M]: [(segments from the
+        rest end, law)], the `start_law` of SWITCHES whose own peak joint acceleration is least and, with 5
+        waypoints or more, likewise the `two_segment_laws` of TURNS x PASSING x TURNS. A law maps times s
+        [S] from the rest end to (where from it, its first and second derivatives)."""
+        M = len(times)
+        h = np.diff(times)
+        end = 0 if sign > 0 else M - 2
+        s = np.linspace(0.0, h[end], 201)
+        best, pick = np.inf, None
+        for switch in SWITCHES:
+            law, _ = start_law(switch, h[end])
+            u, du, ddu = law(s)
+            peak = self._peak(geometry, u, du, ddu, sign, M)
+            if peak < best - 1e-12:
+                best, pick = peak, law
+        options = [([end], pick)]
+        if M >= 5:  # over two segments, when the start and the stop do not share one
+            near = end + int(sign)  # the second segment from the rest end
+            h0, h1 = h[end], h[near]
+            s = np.linspace(0.0, h0 + h1, 201)
+            grid = np.stack(np.meshgrid(TURNS, PASSING, TURNS, indexing="ij"), -1).reshape(-1, 3)
+            u, du, ddu, valid = two_segment_laws(grid[:, 0], grid[:, 1], grid[:, 2], h0, h1, s)
+            f = grid[int(np.argmin(np.where(valid, self._peak(geometry, u, du, ddu, sign, M, axis=1), np.inf)))]
+
+            def two(t, f=f, h0=h0, h1=h1):
+                return tuple(x[0] for x in two_segment_laws(f[:1], f[1:2], f[2:], h0, h1, t)[:3])
+
+            options.append((sorted([end, near]), two))
+        return options
+
+    def _laid(self, out_t, out_q, where, times, geometry, spans, law, sign, M):
+        """The knots (out_t [K] s, out_q [K, 6]) with those of the segments `spans` from the rest end (the
+        first waypoint for sign 1, the last for -1) moved to even times on `law`, their joints from
+        `geometry`, and the peak joint acceleration (a ratio to the limits) of motion.Laying through them
+        over those segments. Returns (times, joints, peak)."""
+        t, q = out_t.copy(), out_q.copy()
+        lo, hi = spans[0], spans[-1] + 1
+        inside = np.flatnonzero((where > lo) & (where < hi) & (np.abs(where - np.round(where)) > 1e-12))
+        if sign > 0:
+            even = _even(t[inside] - times[0], times[lo : hi + 1] - times[0])
+            t[inside], q[inside] = times[0] + even, geometry(law(even)[0])
+        else:
+            even = _even(times[-1] - t[inside], times[-1] - times[lo : hi + 1][::-1])
+            t[inside], q[inside] = times[-1] - even, geometry(M - 1 - law(even)[0])
+        poses = np.concatenate([np.zeros((len(t), 3)), q], axis=1)
+        lay = Laying(0, t, poses, self.robot.lower, self.robot.upper)
+        acc = lay.evaluate(np.linspace(times[lo], times[hi], 40 * (hi - lo) * 10 + 1))[2][:, 3:]
+        return t, q, float(np.max(np.abs(acc) / self._acceleration))
+
+    def _peak(self, geometry, u, du, ddu, sign, M, axis=None):
+        """The largest joint acceleration, as a ratio to its limit, of laws (u, u', u'') [..., S] along the
+        joint path `geometry` (a spline of q over where) from its first waypoint (sign 1) or, backwards, its
+        last (sign -1, of M). Over all when axis is None, else per law along axis 1."""
+        at = u if sign > 0 else M - 1 - u
+        acc = geometry(at, 1) * (sign * ddu)[..., None] + geometry(at, 2) * (du * du)[..., None]
+        ratio = np.abs(acc) / self._acceleration
+        return float(ratio.max()) if axis is None else ratio.max(axis=(1, 2))
 
     def _continued(self, starts, depth, roots, targets_p, targets_r):
         """The knots' IK by continuation along each segment: the knots at depth d (the d-th of their segment,
@@ -262,6 +339,16 @@ class LayingPlanner:
             got = self._solve(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
             q[lanes], position[lanes], rotation[lanes] = (np.asarray(g)[: len(lanes)] for g in got)
         return q, (float(position.max()), float(rotation.max()))
+
+
+def _even(from_rest, edges):
+    """Times [K] from the rest end for knots at times from_rest [K]: the same number of knots as each
+    segment (edges [n + 1], its ends' times from the rest end) holds, spread evenly inside it."""
+    out = np.empty_like(from_rest)
+    for a, b in zip(edges[:-1], edges[1:]):
+        inside = np.flatnonzero((from_rest > a + 1e-12) & (from_rest < b - 1e-12))
+        out[inside] = np.sort(np.linspace(a, b, len(inside) + 2)[1:-1])[np.argsort(np.argsort(from_rest[inside]))]
+    return out
 
 
 def _shape(times, relative, deformation, residual):

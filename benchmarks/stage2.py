@@ -213,9 +213,7 @@ def transitions_and_motion(plan, part, steps_seconds: float) -> None:
     t1 = time.perf_counter()
     plan.motion = plan_motion(plan, part, model=model)
     t2 = time.perf_counter()
-    counts = inst.n_waypoints
-    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
-    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
+    waypoints, normals = inst.path_waypoints, inst.path_normals
     visits = air_visits(plan.times, plan.bases, plan.joints, resolve(plan, part)[0], len(plan.airs))
     follower = LayingPlanner(plan.robot, plan.motion.limits)
     follower.knots(visits[0], float(plan.base_z[0]), waypoints, normals)  # compiles

@@ -114,6 +114,18 @@ class Instance:
         """Tool-path id -> row."""
         return {pid: k for k, pid in enumerate(self.ids)}
 
+    @cached_property
+    def path_waypoints(self) -> list[np.ndarray]:
+        """Per tool-path, its waypoints [M_k, 3] without padding (views)."""
+        return [self.waypoints[k, : self.n_waypoints[k]] for k in range(self.n_paths)]
+
+    @cached_property
+    def path_normals(self) -> list[np.ndarray] | None:
+        """Per tool-path, its normals [M_k, 3] without padding (views); None when the input gives none."""
+        if self.normals is None:
+            return None
+        return [self.normals[k, : self.n_waypoints[k]] for k in range(self.n_paths)]
+
     def toolpath(self, k: int) -> ToolPath:
         """Tool-path k without padding."""
         m = int(self.n_waypoints[k])

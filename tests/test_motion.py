@@ -124,11 +124,11 @@ def test_a_tool_path_starts_from_rest_and_reaches_the_laying_speed_on_time(switc
     # Hand-worked: from rest, covering one segment (u 0 -> 1) in h and arriving at 1 / h, the speed rising
     # linearly to (1 + switch) / h at switch h and falling linearly after; at switch = 1 / sqrt 2 the least
     # peak of u'', (1 + sqrt 2) / h^2, where a cubic from rest needs 4 / h^2. Checked against finite
-    # differences of u, and the inverse against u.
+    # differences of u.
     from fpjax.planning.laying import rest_to_rest, start_law
 
     h = 0.8
-    law, inverse = start_law(switch, h)
+    law = start_law(switch, h)
     s = np.linspace(0, h, 80001)
     u, du, ddu = law(s)
     assert u[0] == 0 and u[-1] == pytest.approx(1.0, abs=1e-12) and np.all(np.diff(u) > 0)
@@ -137,15 +137,13 @@ def test_a_tool_path_starts_from_rest_and_reaches_the_laying_speed_on_time(switc
     assert du.max() <= (1 + switch) / h + 1e-12
     ds = s[1] - s[0]
     np.testing.assert_allclose(np.gradient(u, ds)[1:-1], du[1:-1], atol=2e-4)  # a kink at the peak: u'' ds
-    np.testing.assert_allclose(inverse(u), s, atol=1e-9)
     if switch == 1 / np.sqrt(2):
         assert np.abs(ddu).max() == pytest.approx((1 + np.sqrt(2)) / h**2, rel=1e-9)
         assert np.abs(ddu).min() == pytest.approx((1 + np.sqrt(2)) / h**2, rel=1e-9)  # bang-bang
-    law, inverse = rest_to_rest(h)
+    law = rest_to_rest(h)
     u, du, ddu = law(s)
     assert u[-1] == pytest.approx(1.0) and du[0] == 0 and du[-1] == pytest.approx(0, abs=1e-12)
     assert np.abs(ddu).max() == pytest.approx(4 / h**2) and du.max() == pytest.approx(2 / h)
-    np.testing.assert_allclose(inverse(u), s, atol=1e-9)
 
 
 def timed_turning(waypoints: int, joint: int, through: float):
@@ -223,14 +221,14 @@ def test_the_start_law_is_chosen_for_the_least_joint_acceleration():
     _, times, where, q, got_t, got_q = timed_turning(4, 0, 1.0)
     peaks = []
     for switch in SWITCHES:
-        law, _ = start_law(switch, 0.8)
+        law = start_law(switch, 0.8)
         s = np.linspace(0, 0.8, 201)
         u, du, ddu = law(s)
         peaks.append(np.max(np.abs(1.2 * u * ddu + 1.2 * du * du)))
     best = SWITCHES[int(np.argmin(peaks))]
     even = np.linspace(0, 0.8, 11)[1:-1]  # the first segment's knots at even times, on the path by the law
     np.testing.assert_allclose(got_t[1:10], even, atol=1e-12)
-    np.testing.assert_allclose(got_q[1:10, 0], 0.6 * start_law(best, 0.8)[0](even)[0] ** 2, atol=1e-3)
+    np.testing.assert_allclose(got_q[1:10, 0], 0.6 * start_law(best, 0.8)(even)[0] ** 2, atol=1e-3)
     np.testing.assert_allclose(got_t[11:20], 0.8 + np.linspace(0, 0.8, 11)[1:-1], atol=1e-12)  # constant speed
     assert best < 1 / np.sqrt(2)
 

@@ -45,7 +45,7 @@ def start_law(switch: float, h: float):
     """From rest, covering one segment (u from 0 to 1) in h s and arriving at 1 / h, the laying speed after
     it: the speed rises at a constant rate to its peak (1 + switch) / h at switch * h, then falls at a constant
     rate to 1 / h (switch = 1 / sqrt 2: the least peak of u'', (1 + sqrt 2) / h^2, where a cubic from rest
-    needs 4 / h^2). Returns (u(s) -> (u, u', u'') [K] at times s [K] from the start, s(u) [K] its inverse)."""
+    needs 4 / h^2). Returns the law: times s [K] from the start -> (u, u', u'') [K]."""
     T = switch * h
     peak = (1.0 + switch) / h
     a1, a2 = peak / T, (peak - 1.0 / h) / (h - T)
@@ -58,13 +58,7 @@ def start_law(switch: float, h: float):
         u = np.where(first, 0.5 * a1 * s * s, u_T + peak * late - 0.5 * a2 * late * late)
         return u, np.where(first, a1 * s, peak - a2 * late), np.where(first, a1, -a2)
 
-    def inverse(u):
-        u = np.clip(np.asarray(u, np.float64), 0.0, 1.0)
-        early = np.sqrt(2.0 * np.minimum(u, u_T) / a1)
-        late = T + (peak - np.sqrt(np.maximum(peak * peak - 2.0 * a2 * (u - u_T), 0.0))) / a2
-        return np.where(u <= u_T, early, late)
-
-    return law, inverse
+    return law
 
 
 def two_segment_laws(f0, c, f1, h0: float, h1: float, s):
@@ -95,7 +89,7 @@ def two_segment_laws(f0, c, f1, h0: float, h1: float, s):
 
 def rest_to_rest(h: float):
     """A one-segment tool-path: from rest to rest in h s, accelerating at 4 / h^2 to its middle and then
-    decelerating (the least peak of u''). Returns (law, inverse) as `start_law`."""
+    decelerating (the least peak of u''). Returns the law as `start_law`."""
 
     def law(s):
         f = np.clip(np.asarray(s, np.float64), 0.0, h) / h
@@ -103,11 +97,7 @@ def rest_to_rest(h: float):
         u = np.where(first, 2 * f * f, 1 - 2 * (1 - f) ** 2)
         return u, np.where(first, 4 * f, 4 * (1 - f)) / h, np.where(first, 4.0, -4.0) / (h * h)
 
-    def inverse(u):
-        u = np.clip(np.asarray(u, np.float64), 0.0, 1.0)
-        return h * np.where(u <= 0.5, np.sqrt(u / 2), 1 - np.sqrt((1 - u) / 2))
-
-    return law, inverse
+    return law
 
 
 class Reference:
@@ -246,7 +236,7 @@ class LayingPlanner:
         m = np.minimum(where.astype(int), M - 2)
         geometry = CubicSpline(where, q)
         if M == 2:
-            law, _ = rest_to_rest(h[0])
+            law = rest_to_rest(h[0])
             s = np.linspace(0.0, h[0], len(where))
             return times[0] + s, geometry(law(s)[0])
         out_t, out_q = times[m] + (where - m) * h[m], q.copy()
@@ -271,7 +261,7 @@ class LayingPlanner:
         s = np.linspace(0.0, h[end], 201)
         best, pick = np.inf, None
         for switch in SWITCHES:
-            law, _ = start_law(switch, h[end])
+            law = start_law(switch, h[end])
             u, du, ddu = law(s)
             peak = self._peak(geometry, u, du, ddu, sign, M)
             if peak < best - 1e-12:

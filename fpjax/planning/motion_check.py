@@ -375,15 +375,14 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
     motions = plan_motions(plan, waypoint_of, labels, file)
     motion = check_motion(plan.robot, plan.base_z, motions, model, plan.motion.limits, labels)
     inst = part.instance
-    counts = inst.n_waypoints
     visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
     tracks = roller_tracking(
         plan.robot,
         plan.base_z,
         motions,
         [[(k, t) for k, t, _ in air] for air in visits],
-        [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)],
-        [inst.normals[k, : counts[k]] for k in range(inst.n_paths)],
+        inst.path_waypoints,
+        inst.path_normals,
         plan.motion.limits.sample_time,
     )
     worst, rows = tracking_rows(tracks, tuple(plan.deformation), labels)
@@ -413,8 +412,7 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
 def _makespan(plan, part, waits) -> float:
     """s: the last waypoint's time of the plan's sequences by execution.schedule_visits, with `waits`."""
     inst = part.instance
-    counts = inst.n_waypoints
-    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
+    waypoints = inst.path_waypoints
     prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
     sequences = [[inst.index[p] for p in seq] for seq in plan.sequences]
     due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, waits)

@@ -338,9 +338,7 @@ def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None):
     model = model or PartModel.of(part)
     inst = part.instance
     waypoint_of, _ = resolve(plan, part)
-    counts = inst.n_waypoints
-    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
-    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
+    waypoints, normals = inst.path_waypoints, inst.path_normals
     planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, limits)
     follower = LayingPlanner(plan.robot, limits)
     visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))

@@ -352,9 +352,7 @@ def validate_plan(plan, part, file: str = "plan", model: PartModel | None = None
             file, "instance", f"{inst.name} has no normals: its waypoints cannot be checked", plan.instance
         )
     waypoint_of, sequences = resolve(plan, part, file)
-    counts = inst.n_waypoints
-    waypoints = [inst.waypoints[k, : counts[k]] for k in range(inst.n_paths)]
-    normals = [inst.normals[k, : counts[k]] for k in range(inst.n_paths)]
+    waypoints, normals = inst.path_waypoints, inst.path_normals
     prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
     due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences)
     fixed = [None if a.mobile else np.array([a.position[0], a.position[1], a.yaw]) for a in plan.airs]

@@ -174,7 +174,7 @@ def motion_lines(motion: dict | None, limit: int | None = 20) -> list[str]:
     if "shifted_makespan" in motion:
         lines.append(
             f"with those waits the makespan would be {motion['shifted_makespan']:.1f} s instead of "
-            f"{motion['makespan']:.1f} s (the schedule shifted: plan it again with longer transition times)"
+            f"{motion['makespan']:.1f} s (the schedule shifted by them)"
         )
     return lines
 
@@ -187,10 +187,8 @@ def cmd_plan(args) -> int:
     from fpjax.kinematics.robots import load_robot
     from fpjax.plan_file import read_motion_limits, save_plan
     from fpjax.planning.motion import DEFAULT_MOTION
-    from fpjax.planning.motion_check import validate_all
-    from fpjax.planning.planner import Planner, plan_data
-    from fpjax.planning.transitions import plan_motion
-    from fpjax.planning.validate import PartModel
+    from fpjax.planning.planner import Planner
+    from fpjax.planning.stage2 import plan_solution
     from fpjax.progress import Progress
 
     data = read_json(args.allocation)
@@ -208,37 +206,44 @@ def cmd_plan(args) -> int:
     t0 = time.perf_counter()
     planner = Planner(part.instance, part.mesh, robot)
     scene_seconds = time.perf_counter() - t0
-    bar = Progress(part.instance.n_paths, not args.quiet and sys.stderr.isatty(), label="tool-path")
-    result = planner.plan(
-        alloc["airs"], alloc["solutions"][k]["sequences"], seed=args.seed, progress=bar.show, max_steps=args.steps
-    )
-    result.seconds["scene"] = scene_seconds
     ref_file = None
     if data.get("instance_file") and not args.instance:
         ref_file = relative_to_output(Path(args.allocation).resolve().parent / data["instance_file"], args.output)
     elif args.instance and args.instance not in ("dome", "curved"):
         ref_file = relative_to_output(Path(args.instance).resolve(), args.output)
-    plan = plan_data(
-        result, planner, alloc["airs"], str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}"
+    refs = (str(data.get("instance")), ref_file, f"{Path(args.allocation).name}#{k}")
+    bar = Progress(part.instance.n_paths, not args.quiet and sys.stderr.isatty(), label="tool-path")
+    got = plan_solution(
+        planner,
+        part,
+        alloc["airs"],
+        alloc["solutions"][k]["sequences"],
+        refs,
+        seed=args.seed,
+        limits=limits,
+        motion=not args.no_motion,
+        max_steps=args.steps,
+        progress=bar.show,
+        file=args.output,
     )
-    t1 = time.perf_counter()
-    model = PartModel.of(part)
-    if not args.no_motion and args.steps is None:
-        plan.motion = plan_motion(plan, part, limits, model)
-    t2 = time.perf_counter()
-    report = validate_all(plan, part, args.output, model)
-    report["unreached"] = [dict(f) for f in result.failures]
-    report["feasible"] = report["feasible"] and not report["unreached"]
-    plan.report = report  # no timings in the file: the same seed writes the same file
-    save_plan(plan, args.output)
+    result, plan, report, sec = got.result, got.plan, got.plan.report, got.seconds
+    save_plan(plan, args.output)  # no timings in the file: the same seed writes the same file
+    rounds = f" in {got.rounds} rounds (waits added, below)" if got.rounds > 1 else ""
     print(
         f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
         f"{len(plan.times)} steps{f' (the first {args.steps} only)' if args.steps else ''}, {result.base_moves} base "
-        f"moves; planned in {t1 - t0:.1f} s "
-        f"(scene {result.seconds['scene']:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
+        f"moves; planned in {scene_seconds + sec['steps']:.1f} s{rounds} "
+        f"(scene {scene_seconds:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
         f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), "
-        f"motion (layings and transitions) in {t2 - t1:.1f} s, validated in {time.perf_counter() - t2:.1f} s"
+        f"motion (layings and transitions) in {sec['motion']:.1f} s, validated in {sec['check']:.1f} s"
     )
+    if plan.waits:
+        listed = ", ".join(f"{pid} {w:.2f} s" for pid, w in plan.waits.items())
+        scheduled = alloc["solutions"][k]["objectives"].get("makespan")
+        print(
+            f"waits (transitions that did not fit): {listed}; makespan {plan.times[-1]:.1f} s"
+            + (f" (the allocation's {scheduled:.1f} s)" if scheduled is not None else "")
+        )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")
     return 0 if report["feasible"] else 1

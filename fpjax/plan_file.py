@@ -1,12 +1,13 @@
-"""`fpjax-plan/4` files (FORMATS.md): Stage 2's poses per step and every AIR's motion (its layings' knots
-and its moves between tool-paths), self-contained, with the validator's report. Version 2 files (no motion)
-are read too; version 3's motion (the waypoints joined in the joints) is refused."""
+"""`fpjax-plan/5` files (FORMATS.md): Stage 2's poses per step, the waits it added before tool-paths' starts
+and every AIR's motion (its layings' knots and its moves between tool-paths), self-contained, with the
+validator's report. Version 4 (no waits) and version 2 files (no waits, no motion) are read too; version
+3's motion (the waypoints joined in the joints) is refused."""
 
 from __future__ import annotations
 
 import dataclasses
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -20,8 +21,8 @@ from fpjax.kinematics.robots import Robot, robot_from_urdf
 from fpjax.kinematics.sphere_file import parse_spheres, spheres_to_dict
 from fpjax.planning.motion import DEFAULT_MOTION, MOVES, LayingData, MotionLimits, MoveData
 
-FORMAT = "fpjax-plan/4"
-READS = ("fpjax-plan/2", FORMAT)  # a version 2 plan has no `motion`
+FORMAT = "fpjax-plan/5"
+READS = ("fpjax-plan/2", "fpjax-plan/4", FORMAT)  # version 4 has no `waits`; version 2 no `motion` either
 STALE = {"fpjax-plan/3": "its motion joins the waypoints in the joints, off the tool-path: plan it again"}
 TIME_TOLERANCE = 1e-9  # s: a move may start this much before the one before it ends
 
@@ -54,6 +55,7 @@ class PlanData:
     waypoints: list[list[str | None]]  # [T][n] "ID/m" of active AIRs
     report: dict | None
     motion: PlanMotion | None = None
+    waits: dict[str, float] = field(default_factory=dict)  # tool-path id -> s added before its start (Stage 2)
 
 
 def plan_to_json(plan: PlanData) -> dict:
@@ -88,6 +90,8 @@ def plan_to_json(plan: PlanData) -> dict:
         out["instance_file"] = plan.instance_file
     out.update({"allocation": plan.allocation, "airs": [air_to_json(a) for a in plan.airs]})
     out["sequences"] = [list(seq) for seq in plan.sequences]
+    if plan.waits:
+        out["waits"] = {pid: float(s) for pid, s in plan.waits.items()}
     out["robots"] = robots
     out["steps"] = steps
     if plan.motion is not None:
@@ -165,15 +169,17 @@ def parse_plan(data: Any, file: str) -> PlanData:
         file,
         "",
         ("format", "instance", "allocation", "airs", "sequences", "robots", "steps"),
-        ("instance_file", "report", "motion"),
+        ("instance_file", "report", "motion", "waits"),
     )
     if data.get("format") in STALE:
         raise InputError(
             file, "format", f"a {data['format']} plan is no longer read ({STALE[data['format']]})", data["format"]
         )
     if data.get("format") in READS[:-1]:
-        if "motion" in data:
-            raise InputError(file, "motion", f"a {data['format']} plan has none (it came with {FORMAT})")
+        newer = ("waits",) + (("motion",) if data["format"] == READS[0] else ())
+        for key in newer:
+            if key in data:
+                raise InputError(file, key, f"a {data['format']} plan has none (it came with {FORMAT})")
     else:
         check_format(data, file, FORMAT)
     for key in ("instance", "allocation") + (("instance_file",) if "instance_file" in data else ()):
@@ -186,6 +192,7 @@ def parse_plan(data: Any, file: str) -> PlanData:
     for i, seq in enumerate(sequences):
         if not isinstance(seq, list) or not all(isinstance(pid, str) for pid in seq):
             raise InputError(file, key_path("sequences", i), "expected a list of tool-path ids", seq)
+    waits = _waits(data.get("waits", {}), sequences, file)
     robot, deformation, base_z = _robot(data["robots"], n, file)
     dof = len(robot.joint_names)
     steps = data["steps"]
@@ -228,7 +235,21 @@ def parse_plan(data: Any, file: str) -> PlanData:
         waypoints,
         data.get("report"),
         _motion(data["motion"], n, dof, file) if "motion" in data else None,
+        waits,
     )
+
+
+def _waits(data: Any, sequences: list[list[str]], file: str) -> dict[str, float]:
+    """`waits`: {tool-path id of some AIR's sequence: seconds > 0}."""
+    if not isinstance(data, dict):
+        raise InputError(file, "waits", "expected an object of tool-path id: seconds", data)
+    laid = {pid for seq in sequences for pid in seq}
+    out = {}
+    for pid, seconds in data.items():
+        if pid not in laid:
+            raise InputError(file, f"waits.{pid}", "not a tool-path of the plan's sequences", pid)
+        out[pid] = number(seconds, file, f"waits.{pid}", positive=True)
+    return out
 
 
 def _motion(data: Any, n: int, dof: int, file: str) -> PlanMotion:

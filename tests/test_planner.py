@@ -253,7 +253,7 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     assert "unreached: AIR 1 tool-path L2-P13 waypoint 0 (step 10): out of reach of every base pose (proven)" in text
     assert "NOT feasible" in text
     plan = json.loads(out.read_text())
-    assert plan["format"] == "fpjax-plan/4" and plan["report"]["feasible"] is False
+    assert plan["format"] == "fpjax-plan/5" and plan["report"]["feasible"] is False
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
     assert {(u["reason"], u["of"]) for u in plan["report"]["unreached"]} == {("out of reach", "every base")}
     names = {v["constraint"] for v in plan["report"]["violations"] if v.get("waypoint", "").startswith("L2-P13/")}

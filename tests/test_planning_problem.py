@@ -153,6 +153,36 @@ def test_timeline_times_are_start_plus_arc_over_speed():
         [(1, 1)],
     ]
     assert [(v.first, v.last) for v in tl.visits[3]] == [(False, True), (True, False)]
+    # A wait of 1.5 s before A: A at 3.5, 6.5, 8.5; C waits for it (finish 8.5): 8.5, 9.5; B stays.
+    waited = build_timeline(inst, airs, [["A"], ["B", "C"]], {0: 1.5})
+    np.testing.assert_allclose(waited.times, [2.0, 3.5, 4.0, 6.5, 8.5, 9.5], atol=1e-9)
+    # 3 s before C, whose start was its release (7): 10, 11; a wait before B shifts B and so C's ready time
+    # (B ends at 4 + 4 = 8, C ready at 10 > A's 7).
+    np.testing.assert_allclose(build_timeline(inst, airs, [["A"], ["B", "C"]], {2: 3.0}).times[-2:], [10.0, 11.0])
+    np.testing.assert_allclose(build_timeline(inst, airs, [["A"], ["B", "C"]], {1: 4.0}).times, [2, 5, 6, 7, 8, 10, 11])
+
+
+def test_the_shifted_schedule_without_waits_is_stage_1s_bit_for_bit(dome_part):
+    """timeline.shifted (numpy, with waits) against fpjax.allocation.schedule (jax) on random sequences of the
+    dome with three AIRs: with no waits, the same start and finish times to the last bit."""
+    import jax.numpy as jnp
+
+    from fpjax.allocation.problem import build_problem
+    from fpjax.allocation.sequences import chromosome_of
+    from fpjax.config import identical_airs
+    from fpjax.planning.timeline import shifted
+
+    inst = dome_part[0]
+    airs = identical_airs(3, transition_time=19.72)
+    rng = np.random.default_rng(4)
+    sequences = [[], [], []]
+    for z in range(inst.n_layers):
+        for k in rng.permutation(np.flatnonzero(inst.layer == z)):
+            sequences[rng.integers(3)].append(inst.ids[k])
+    tl = build_timeline(inst, airs, sequences)
+    perm = np.asarray(chromosome_of(inst, sequences).perm)
+    start, finish = shifted(build_problem(inst, airs, dtype=jnp.float64), perm, tl.air_of, {})
+    assert np.array_equal(start, tl.start) and np.array_equal(finish, tl.finish)
 
 
 def test_reaching_guess_puts_the_roller_on_the_waypoint_when_the_normal_is_in_the_arm_plane(problem):

@@ -142,4 +142,4 @@ def test_a_plan_cut_short_is_partial_and_says_so(feasible, tmp_path, capsys):
     assert f"partial plan: {keep} steps, {keep} of the {report['checked']['waypoints_due']} waypoints" in out
     assert "feasible so far: every constraint holds on the steps planned (not a whole plan)" in out
     data = json.loads((tmp_path / "short.plan.json").read_text())
-    assert data["format"] == "fpjax-plan/4" and data["sequences"] == plan.sequences
+    assert data["format"] == "fpjax-plan/5" and data["sequences"] == plan.sequences

@@ -397,16 +397,24 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
             key=lambda r: (r.get("time", -1.0), r["air"], MOTION_CONSTRAINTS.index(r["constraint"])),
         )
         motion["feasible"] = False
-    waits = {}
-    for row in motion["violations"]:
-        if row["constraint"] == "transition_time" and row["before"] is not None:
-            k = part.instance.index[row["before"]]
-            waits[k] = max(waits.get(k, 0.0), row["wait"])
+    waits = transition_waits(motion["violations"])
     if waits:  # the makespan were each short transition given its wait (MODEL.md's schedule, shifted)
-        motion["makespan"], motion["shifted_makespan"] = (_makespan(plan, part, w) for w in ({}, waits))
+        planned = {part.instance.index[pid]: s for pid, s in plan.waits.items()}
+        more = {part.instance.index[pid]: planned.get(part.instance.index[pid], 0.0) + s for pid, s in waits.items()}
+        motion["makespan"], motion["shifted_makespan"] = (_makespan(plan, part, w) for w in (planned, planned | more))
     report["motion"] = motion
     report["feasible"] = report["feasible"] and motion["feasible"]
     return report
+
+
+def transition_waits(violations: list[dict]) -> dict[str, float]:
+    """{tool-path id: s}: the wait before each tool-path that would fit the short transition into it, from
+    the motion check's `transition_time` rows (the largest, where several AIRs' rows name one)."""
+    waits: dict[str, float] = {}
+    for row in violations:
+        if row["constraint"] == "transition_time" and row["before"] is not None:
+            waits[row["before"]] = max(waits.get(row["before"], 0.0), row["wait"])
+    return waits
 
 
 def _makespan(plan, part, waits) -> float:

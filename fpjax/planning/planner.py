@@ -85,6 +85,7 @@ class PlanResult:
     seconds: dict[str, float] = field(default_factory=dict)  # start poses, steps (placing: the first waypoints'), total
     placements: int = 0  # tool-paths whose base was placed (first waypoints)
     placed_by: dict[str, int] = field(default_factory=dict)  # placements by how they were found (base.Placement.how)
+    waits: dict[str, float] = field(default_factory=dict)  # tool-path id -> s added before its start
 
     @property
     def base_moves(self) -> int:
@@ -114,6 +115,7 @@ def plan_data(result: PlanResult, planner: Planner, airs, instance_ref: str, ins
         result.joints,
         result.waypoint_labels(planner.instance),
         None,
+        waits=dict(result.waits),
     )
 
 
@@ -222,14 +224,18 @@ class Planner:
         seed: int = 0,
         progress=None,
         max_steps: int | None = None,
+        waits: dict[str, float] | None = None,
     ) -> PlanResult:
-        """Every step (or the first `max_steps`); `progress(tool-paths finished)` is called after each step."""
+        """Every step (or the first `max_steps`) of `sequences` (per AIR, tool-path ids in order); `waits`
+        {tool-path id: s}: time added before those tool-paths' starts (the schedule shifted so, timeline.py);
+        `progress(tool-paths finished)` is called after each step."""
         t0 = time.perf_counter()
         inst, robot, s = self.instance, self.robot, self.solver
         placement = self.config.placement
         placer = BasePlacer(s, seed, self.checker, placement)
         alone = BasePlacer(s, seed, self.checker, placement)  # for failures only: `placer`'s state stays
-        tl = build_timeline(inst, airs, sequences)
+        waits = dict(waits or {})
+        tl = build_timeline(inst, airs, sequences, {inst.index[pid]: w for pid, w in waits.items()})
         n = len(airs)
         base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
         x = np.zeros((n, N_BASE + N_JOINTS + 1))
@@ -349,7 +355,7 @@ class Planner:
         bases[..., 2] = np.arctan2(np.sin(bases[..., 2]), np.cos(bases[..., 2]))
         t_end = time.perf_counter()
         seconds = {"start_poses": t_first - t0, "steps": t_end - t_first, "placing": placing, "total": t_end - t0}
-        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by)
+        return PlanResult(tl, bases, joints, waypoint_of, base_z, failures, seconds, placements, placed_by, waits)
 
     def why_unreached(self, placer, i, m, x_prev, base_z, mobile, centers, laying, planned, w, nm, d) -> dict:
         """Why AIR i found no pose for waypoint m of a tool-path (waypoints, normals, laying directions

@@ -1,9 +1,11 @@
 """The steps of Stage 2 from an allocation (MODEL.md): when each AIR reaches each of its waypoints.
 
 The schedule is Stage 1's own simulation (`fpjax.allocation.schedule`, in float64) of the sequences,
-so Stage 2 never disagrees with the allocation about a start time. Waypoint m of tool-path k is reached
-at start_k + (arc length to m) / v_i; the steps are the sorted union of those times (times closer than
-`TIME_RESOLUTION` are one step).
+so Stage 2 never disagrees with the allocation about a start time. Stage 2 may add waits (s) before
+tool-paths' starts (docs/model.md, "Waits"): the schedule is then simulated again with each wait added
+after MODEL.md's max(ready, release), which shifts that tool-path, the AIR's later ones and whatever
+waits for them. Waypoint m of tool-path k is reached at start_k + (arc length to m) / v_i; the steps are
+the sorted union of those times (times closer than `TIME_RESOLUTION` are one step).
 """
 
 from __future__ import annotations
@@ -42,7 +44,10 @@ class Timeline:
     sequences: tuple[tuple[int, ...], ...]  # per AIR: tool-path indices in order
 
 
-def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: list[list[str]]) -> Timeline:
+def build_timeline(
+    instance: Instance, airs: tuple[AIRSpec, ...], sequences: list[list[str]], waits: dict[int, float] | None = None
+) -> Timeline:
+    """The steps of `sequences` (per AIR, tool-path ids in order); `waits` {tool-path index: s > 0}."""
     problem = build_problem(instance, airs, dtype=jnp.float64)
     chrom = chromosome_of(instance, sequences)
     sched = schedule(problem, chrom)
@@ -50,6 +55,8 @@ def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: lis
     n = instance.n_paths
     start, finish, air_of = np.zeros(n), np.zeros(n), np.zeros(n, int)
     start[perm], finish[perm], air_of[perm] = np.asarray(sched.start), np.asarray(sched.finish), np.asarray(sched.air)
+    if waits:
+        start, finish = shifted(problem, perm, air_of, waits)
     seqs = tuple(tuple(instance.index[p] for p in seq) for seq in sequences)
     events = []  # (time, air, path, m, count)
     for i, seq in enumerate(seqs):
@@ -69,3 +76,20 @@ def build_timeline(instance: Instance, airs: tuple[AIRSpec, ...], sequences: lis
             times.append(t)
             visits.append([visit])
     return Timeline(start, finish, air_of, np.array(times), tuple(tuple(v) for v in visits), seqs)
+
+
+def shifted(problem, perm, air_of, waits: dict[int, float]):
+    """Start and finish times [N] (s, per tool-path index) of Stage 1's schedule with `waits` {k: s} added
+    after each max(ready, release): the same float64 operations as `fpjax.allocation.schedule`, in its
+    order (part 1's positions `perm`), so that with no waits it gives that schedule's numbers bit for bit."""
+    lengths, speed = np.asarray(problem.lengths), np.asarray(problem.speed)
+    transition, prereq = np.asarray(problem.transition), np.asarray(problem.prereq_idx)
+    finish = np.zeros(len(perm) + 1)  # slot N: no prerequisite
+    start = np.zeros(len(perm))
+    free = np.zeros(len(speed))
+    for k in perm:
+        a = air_of[k]
+        start[k] = max(free[a] + transition[a], np.max(finish[prereq[k]])) + waits.get(int(k), 0.0)
+        finish[k] = start[k] + lengths[k] / speed[a]
+        free[a] = finish[k]
+    return start, finish[:-1]

@@ -354,7 +354,8 @@ def validate_plan(plan, part, file: str = "plan", model: PartModel | None = None
     waypoint_of, sequences = resolve(plan, part, file)
     waypoints, normals = inst.path_waypoints, inst.path_normals
     prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
-    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences)
+    waits = {inst.index[pid]: s for pid, s in plan.waits.items()}  # Stage 2's waits shift the schedule
+    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, waits)
     fixed = [None if a.mobile else np.array([a.position[0], a.position[1], a.yaw]) for a in plan.airs]
     limits = Limits(deformation=tuple(plan.deformation))
     rep = validate(

@@ -1,0 +1,85 @@
+"""Stage 2 of one allocated solution, as `fpjax plan` runs it: the steps (planner.py), every AIR's motion
+(transitions.py) and the validator's report, with waits where a transition does not fit its window.
+
+A transition whose moves need more time than Stage 1's schedule gives it (the motion check's
+`transition_time` rows) is not played faster: the tool-path after it waits (its shortfall plus
+`WAIT_MARGIN`), the schedule shifts by MODEL.md's rule (timeline.py, execution.schedule_visits) and the
+steps are planned again. A re-planned step may solve other poses, so this repeats until every transition
+fits, at most `WAIT_ROUNDS` times; what still does not fit is reported as before.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from fpjax.planning.motion import DEFAULT_MOTION, MotionLimits
+from fpjax.planning.motion_check import transition_waits, validate_all
+from fpjax.planning.planner import Planner, PlanResult, plan_data
+from fpjax.planning.transitions import plan_motion
+from fpjax.planning.validate import PartModel
+
+WAIT_ROUNDS = 3  # re-plans with longer waits, at most
+WAIT_MARGIN = (1.1, 0.1)  # a short transition's wait: its shortfall times 1.1, plus 0.1 s
+
+
+@dataclass
+class Stage2:
+    """What `plan_solution` returns: the last round's steps (`result`), its PlanData (`plan`, its report
+    set) and the seconds spent: planning the steps (every round), the motion and the checks (the last)."""
+
+    result: PlanResult
+    plan: object  # fpjax.plan_file.PlanData
+    short: list[dict[str, float]] = field(default_factory=list)  # per round: {tool-path id: s} transitions short
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def rounds(self) -> int:
+        """How many times the steps were planned."""
+        return len(self.short)
+
+
+def plan_solution(
+    planner: Planner,
+    part,
+    airs,
+    sequences: list[list[str]],
+    refs: tuple[str, str | None, str],
+    *,
+    seed: int = 0,
+    limits: MotionLimits = DEFAULT_MOTION,
+    motion: bool = True,
+    max_steps: int | None = None,
+    progress=None,
+    file: str = "plan",
+) -> Stage2:
+    """Plan `sequences` (per AIR, tool-path ids) of `part` (fpjax.parts.Part) for `airs` with `planner`.
+    `refs`: the plan file's (instance, instance_file, allocation) references; `motion`: plan the motion
+    (always left out of a plan of the first `max_steps` steps only); `progress(tool-paths finished)` after
+    each step; `file` names the plan in the validator's errors. The report (plan.report) merges the
+    unreached waypoints, and `feasible` needs none."""
+    model = PartModel.of(part)
+    waits: dict[str, float] = {}
+    seconds = {"steps": 0.0}
+    short = []
+    while True:
+        t0 = time.perf_counter()
+        result = planner.plan(airs, sequences, seed=seed, progress=progress, max_steps=max_steps, waits=waits)
+        plan = plan_data(result, planner, airs, *refs)
+        t1 = time.perf_counter()
+        if motion and max_steps is None:
+            plan.motion = plan_motion(plan, part, limits, model)
+        t2 = time.perf_counter()
+        report = validate_all(plan, part, file, model)
+        seconds |= {"steps": seconds["steps"] + t1 - t0, "motion": t2 - t1, "check": time.perf_counter() - t2}
+        more = transition_waits(report["motion"]["violations"]) if report.get("motion") else {}
+        short.append(more)
+        if not more or len(short) > WAIT_ROUNDS:
+            break
+        scale, extra = WAIT_MARGIN
+        for pid, shortfall in more.items():
+            waits[pid] = waits.get(pid, 0.0) + scale * shortfall + extra
+    report["unreached"] = [dict(f) for f in result.failures]
+    report["feasible"] = report["feasible"] and not report["unreached"]
+    plan.report = report
+    return Stage2(result, plan, short, seconds)

@@ -237,11 +237,13 @@ def cmd_plan(args) -> int:
         f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), "
         f"motion (layings and transitions) in {sec['motion']:.1f} s, validated in {sec['check']:.1f} s"
     )
-    if plan.waits:
-        listed = ", ".join(f"{pid} {w:.2f} s" for pid, w in plan.waits.items())
+    if plan.waits:  # every one is in the file (`waits`)
+        longest = max(plan.waits, key=plan.waits.get)
         scheduled = alloc["solutions"][k]["objectives"].get("makespan")
         print(
-            f"waits (transitions that did not fit): {listed}; makespan {plan.times[-1]:.1f} s"
+            f"waits: {len(plan.waits)} tool-paths wait for a transition that did not fit, "
+            f"{sum(plan.waits.values()):.1f} s in all (the longest {plan.waits[longest]:.2f} s, before {longest}); "
+            f"makespan {plan.times[-1]:.1f} s"
             + (f" (the allocation's {scheduled:.1f} s)" if scheduled is not None else "")
         )
     print("\n".join(report_lines(report)))

@@ -74,6 +74,29 @@ def test_gantt_bars_and_roller_position(dome_part):
     assert roller_position(TASKS, instance, air, 36.0) is None
 
 
+def test_a_plans_waits_shift_the_gantt_chart(dome_part):
+    # The whole dome for one AIR (t^t 10 s, 0.1 m/s) in file order: a 3 s wait before its second tool-path
+    # starts that one, and so its bar, 3 s later than Stage 1's schedule, with the wait counted as idle.
+    from fpjax.viewer.schedule_view import solution_tasks
+
+    instance = dome_part[0]
+    air = AIRSpec(speed=0.1, transition_time=10.0)
+    solution = {"sequences": [list(instance.ids)]}
+    plain, waited = (solution_tasks(solution, instance, (air,), w) for w in (None, {"L1-P02": 3.0}))
+    length = float(instance.lengths[instance.index["L1-P01"]])
+    assert [t.toolpath for t in waited[:2]] == ["L1-P01", "L1-P02"]
+    assert (
+        waited[0] == plain[0]
+        and plain[0].start == pytest.approx(10.0)
+        and plain[0].finish == pytest.approx(10.0 + length / 0.1)
+    )
+    assert waited[1].start == pytest.approx(plain[1].start + 3.0) and waited[1].idle == pytest.approx(
+        plain[1].idle + 3.0
+    )
+    bars = [(b.kind, b.begin, b.end) for b in gantt_bars(waited, (air,))]
+    assert bars[3] == ("idle", pytest.approx(plain[0].finish + 10.0), pytest.approx(waited[1].start))
+
+
 def test_gantt_time_marker():
     gantt = render_gantt(gantt_bars(TASKS, (AIRSpec(transition_time=10.0),)), ["air1"], 35.0)
     columns = [gantt.column(t) for t in (0.0, 17.5, 35.0)]

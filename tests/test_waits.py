@@ -22,19 +22,50 @@ TIGHT = 8.0  # s: the patch's transitions with this t^t need more (a drive and a
 
 
 @pytest.fixture(scope="module")
-def waited(patch_plan):
-    """The patch plan's part, planner and sequences with t^t = 8 s (8.4 s for the second AIR): plan_solution's
-    Stage2."""
-    from tests.instances import PATCH_SEQUENCES
+def waited(patch_plan, tmp_path_factory):
+    """`fpjax plan` of the patch's allocation with t^t = 8 s (8.4 s for the second AIR): (part, the Stage2
+    that plan_solution returned to the command, what the command printed, the plan file)."""
+    import contextlib
+    import io
 
-    part, planner, airs, _, _ = patch_plan
-    tight = tuple(dataclasses.replace(a, transition_time=TIGHT + 0.4 * i) for i, a in enumerate(airs))
-    return part, plan_solution(planner, part, tight, PATCH_SEQUENCES, ("dome-patch", None, "tight.alloc.json#0"))
+    from fpjax.cli import main
+    from fpjax.instance_file import save_instance
+    from fpjax.planning import stage2
+    from tests.test_planner import write_patch_allocation
+
+    part, _, airs, _, _ = patch_plan
+    folder = tmp_path_factory.mktemp("tight")
+    part.mesh.export(folder / "dome.stl")
+    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
+    tight = [
+        {
+            "name": a.name,
+            "speed": a.speed,
+            "transition_time": TIGHT + 0.4 * i,
+            "idle_weight": 1.0,
+            "base": {"mobile": True},
+        }
+        for i, a in enumerate(airs)
+    ]
+    alloc = write_patch_allocation(folder, tight)
+    got = []
+
+    def recorded(*args, **kwargs):
+        got.append(plan_solution(*args, **kwargs))
+        return got[-1]
+
+    out, printed = folder / "tight.plan.json", io.StringIO()
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
+        mp.setattr(stage2, "plan_solution", recorded)
+        code = main(["plan", alloc, "--quiet", "-o", str(out)])
+    assert code == 0, printed.getvalue()
+    return part, got[0], printed.getvalue(), out
 
 
 def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(waited):
-    part, got = waited
+    part, got, printed, path = waited
     plan, report = got.plan, got.plan.report
+    assert load_plan(path).waits == plan.waits  # what the command wrote
     # The first round's motion had transitions short of their windows; the waits are their shortfalls with
     # the margin, summed over the rounds, and the last round's motion fits every one.
     assert got.rounds >= 2 and got.short[0] and not got.short[-1]
@@ -69,10 +100,20 @@ def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(waited):
                 first[label[:-2]] = plan.times[t]
     assert first == pytest.approx(starts, abs=1e-6)  # steps merge times 1e-6 apart
     assert plan.times[-1] == pytest.approx(max(finish.values()), abs=1e-9)
+    # The command says so: the rounds, how many tool-paths wait and for how long, the new makespan (the
+    # allocation file's is 0: a stand-in).
+    assert f"in {got.rounds} rounds (waits added, below)" in printed
+    longest = max(plan.waits, key=plan.waits.get)
+    assert (
+        f"waits: {len(plan.waits)} tool-paths wait for a transition that did not fit, {sum(plan.waits.values()):.1f} s "
+        f"in all (the longest {plan.waits[longest]:.2f} s, before {longest}); makespan {plan.times[-1]:.1f} s "
+        "(the allocation's 0.0 s)"
+    ) in printed
+    assert "feasible: every constraint holds" in printed
 
 
 def test_the_validator_checks_the_steps_against_the_waits(waited):
-    part, got = waited
+    part, got, _, _ = waited
     plan = got.plan
     dropped = next(iter(plan.waits))
     edited = dataclasses.replace(plan, waits={p: s for p, s in plan.waits.items() if p != dropped})
@@ -86,7 +127,7 @@ def test_the_validator_checks_the_steps_against_the_waits(waited):
 
 
 def test_waits_round_trip_through_the_plan_file_and_bad_ones_are_named(waited, tmp_path):
-    _, got = waited
+    _, got, _, _ = waited
     path = tmp_path / "tight.plan.json"
     save_plan(got.plan, path)
     back = load_plan(path)

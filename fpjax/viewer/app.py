@@ -224,7 +224,8 @@ class ViewerApp:
             self.solution = k
             solution = self.alloc["solutions"][k]
             self.air_of = air_of_toolpaths(self.instance, solution["sequences"])
-            tasks = solution_tasks(solution, self.instance, self.airs)
+            planned = self.plan is not None and k == self.inputs.planned_solution
+            tasks = solution_tasks(solution, self.instance, self.airs, self.plan.waits if planned else None)
             self.tasks = tasks_by_air(tasks, len(self.airs))
             self.makespan = makespan(tasks)
             last_step = 0.0 if self.plan is None else float(self.plan.times[-1])

@@ -54,13 +54,18 @@ class Bar:
     toolpath: str
 
 
-def solution_tasks(solution: dict, instance: Instance, airs: tuple[AIRSpec, ...]) -> list[Task]:
-    """A solution's schedule: its rows when the file has them, else Stage 1's simulation of its sequences."""
-    if "schedule" in solution:
+def solution_tasks(
+    solution: dict, instance: Instance, airs: tuple[AIRSpec, ...], waits: dict[str, float] | None = None
+) -> list[Task]:
+    """A solution's schedule: its rows when the file has them, else Stage 1's simulation of its sequences;
+    with `waits` {tool-path id: s} (a plan's, docs/model.md "Waits") that simulation shifted by them, whose
+    idle time includes the waits."""
+    if "schedule" in solution and not waits:
         return [Task(r["toolpath"], int(r["air"]), r["start"], r["finish"], r["idle"]) for r in solution["schedule"]]
     from fpjax.planning.timeline import build_timeline  # jax: only for files written without a schedule
 
-    timeline = build_timeline(instance, airs, solution["sequences"])
+    shift = {instance.index[pid]: s for pid, s in (waits or {}).items()}
+    timeline = build_timeline(instance, airs, solution["sequences"], shift)
     tasks = []
     for i, seq in enumerate(timeline.sequences):
         free_at = 0.0

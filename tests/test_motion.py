@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import load_robot
 from fpjax.planning.motion import DEFAULT_MOTION, AirMotion, Laying, Move, MoveData, assemble
 from fpjax.planning.motion_check import check_motion, plan_motions, samples, transition_times, validate_all
@@ -326,25 +327,33 @@ def test_the_offset_pose_moves_the_roller_by_the_shift_and_keeps_its_orientation
     assert Offsetter(robot)(q, base[2], np.array([0.0, 0.0, 5.0])) is None  # beyond reach: none
 
 
-def test_the_carry_pose_reaches_least_far_from_the_base(robot):
+@pytest.mark.parametrize("arm", ["fpjax-6dof", "kuka-like"])
+def test_the_carry_pose_reaches_least_far_from_the_base(robot, arm):
+    from pathlib import Path
+
+    if arm != "fpjax-6dof":
+        robot = load_robot(str(Path(__file__).parent / "robots" / f"{arm}.urdf"))
     carry = carry_pose(robot)
-    np.testing.assert_allclose(carry, 0.0)  # the built-in arm stands upright
-    # A reference: random poses of joints 2 and 3 that keep every sphere above the base's top reach farther.
+    # A reference: random poses of joints 2 and 3 that keep every sphere as high as the upright arm's
+    # lowest (link 1's, 6 cm below the base's top: joints 2 and 3 do not move it) reach farther.
     rng = np.random.default_rng(1)
-    arm = np.array(robot.spheres.link_names) != "base_top"
-    radii = robot.spheres.radii[arm]
-
-    def reach(q):
-        c = sphere_centers(robot, np.zeros(3), 0.0, q)[arm]
-        return np.max(np.hypot(c[:, 0], c[:, 1]) + radii), np.min(c[:, 2] - radii)
-
-    best, _ = reach(carry)
-    for _ in range(200):
-        q = np.zeros(6)
-        q[1:3] = rng.uniform(robot.lower[1:3], robot.upper[1:3])
-        r, low = reach(q)
-        if low >= 0:
-            assert r >= best - 1e-9
+    arm_spheres = np.array(robot.spheres.link_names) != "base_top"
+    radii = robot.spheres.radii[arm_spheres]
+    q = np.zeros((202, 6))
+    q[2:, 1:3] = rng.uniform(robot.lower[1:3], robot.upper[1:3], size=(200, 2))
+    q[0] = carry  # q[1] upright
+    t = np.asarray(link_transforms(robot.chain, q))[:, robot.spheres.link]  # [202, S, 4, 4], the base at 0
+    c = (np.einsum("psij,sj->psi", t[..., :3, :3], robot.spheres.centers) + t[..., :3, 3])[:, arm_spheres]
+    np.testing.assert_allclose(c[0], sphere_centers(robot, np.zeros(3), 0.0, carry)[arm_spheres], atol=1e-12)
+    reach, low = np.max(np.hypot(c[..., 0], c[..., 1]) + radii, axis=1), np.min(c[..., 2] - radii, axis=1)
+    assert low[1] == pytest.approx(-0.06) and low[0] >= low[1] - 1e-9
+    above = low[2:] >= low[1] - 1e-9
+    assert above.sum() >= 20 and np.all(reach[2:][above] >= reach[0] - 1e-9)
+    if arm == "fpjax-6dof":
+        assert np.all(carry == 0.0)  # it stands upright
+    else:  # its shoulder 0.15 m off joint 1's axis: leaning back over the axis reaches less than upright
+        np.testing.assert_allclose(np.degrees(carry), [0, -20, 20, 0, 0, 0], atol=1e-9)
+        assert reach[0] < reach[1] - 0.03
 
 
 @pytest.fixture(scope="module")
@@ -827,12 +836,19 @@ def tracks_of(plan, part, motions):
     return roller_tracking(plan.robot, plan.base_z, motions, visits, waypoints, normals, 0.01)
 
 
-def test_the_roller_follows_the_tool_path_between_waypoints(patch_motion, robot):
+@pytest.fixture(scope="module")
+def patch_tracks(patch_motion):
+    """tracks_of the patch motion (as planned): computed once for the tests that read it."""
+    part, _, plan, motions = patch_motion
+    return tracks_of(plan, part, motions)
+
+
+def test_the_roller_follows_the_tool_path_between_waypoints(patch_motion, patch_tracks, robot):
     # Against exact geometry: D between waypoints is r less the roller centre's distance from the part's
     # triangles (brute force over every triangle), within the mesh's own distance from the waypoints
     # (0.3 mm on the dome); across the tool-path the roller stays within micrometres of it.
     part, model, plan, motions = patch_motion
-    tracks = tracks_of(plan, part, motions)
+    tracks = patch_tracks
     triangles = model.surface.triangles
     for i, track in enumerate(tracks):
         assert len(track["time"]) > 100
@@ -883,12 +899,14 @@ def shifted_laying(plan, part, motions, air, robot, shift):
         ("roller_deformation_max", lambda s: 0.025 * s[:, 2], None),  # 25 mm into it
     ],
 )
-def test_a_roller_off_its_tool_path_between_waypoints_is_caught(patch_motion, robot, name, shift, expected):
+def test_a_roller_off_its_tool_path_between_waypoints_is_caught(
+    patch_motion, patch_tracks, robot, name, shift, expected
+):
     from fpjax.planning.motion_check import tracking_rows
 
     part, _, plan, motions = patch_motion
     labels = list(part.instance.ids)
-    assert tracking_rows(tracks_of(plan, part, motions), tuple(plan.deformation), labels)[1] == []
+    assert tracking_rows(patch_tracks, tuple(plan.deformation), labels)[1] == []
     bent, k, (t0, t1) = shifted_laying(plan, part, motions, 1, robot, shift)
     worst, rows = tracking_rows(tracks_of(plan, part, bent), tuple(plan.deformation), labels)
     mine = [r for r in rows if r["constraint"] == name and r["doing"] == f"laying {labels[k]}/1"]

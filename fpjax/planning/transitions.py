@@ -86,25 +86,30 @@ CARRY_CLEARANCE = 0.01  # m: the carry pose's least self-clearance
 
 
 def carry_pose(robot) -> np.ndarray:
-    """[6] rad: the arm folded over its base, for driving: joints 2 and 3 on a grid (the others 0) that keeps
-    every sphere above the base's top and clear of the others by CARRY_CLEARANCE, with the least reach of
-    any sphere from the base's axis (x, y; its radius included). The built-in arm stands upright there."""
+    """[6] rad: the arm folded over its base, for driving: joints 2 and 3 on a grid of CARRY_STEP_DEG
+    multiples (the others 0) that keeps every arm sphere as high as the upright arm's lowest one (or above
+    the base's top, where that is higher: the spheres of the links below joint 2 reach below the top) and
+    clear of the others by CARRY_CLEARANCE, with the least reach of any sphere from the base's axis (x, y;
+    its radius included). The built-in and UR-like arms stand upright there; the KUKA-like one, whose
+    shoulder is off joint 1's axis, leans back over it."""
     names = np.array(robot.spheres.link_names)
     arm = names != "base_top"
     lo, hi = robot.lower[1:3], robot.upper[1:3]
     step = np.radians(CARRY_STEP_DEG)
-    grid = np.stack(np.meshgrid(*[np.arange(a, b + 1e-12, step) for a, b in zip(lo, hi)], indexing="ij"), -1)
-    grid = grid.reshape(-1, 2)
+    axes = [np.arange(np.ceil(a / step - 1e-9), np.floor(b / step + 1e-9) + 1) * step for a, b in zip(lo, hi)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)  # holds 0 exactly: upright
     q = np.zeros((len(grid), robot.chain.dof))
     q[:, 1:3] = grid
     centers = np.asarray(world_centers(robot.spheres, link_transforms(robot.chain, q)))  # [G, S, 3]
     radii = robot.spheres.radii
     reach = np.max(np.hypot(centers[:, arm, 0], centers[:, arm, 1]) + radii[arm], axis=1)
     low = np.min(centers[:, arm, 2] - radii[arm], axis=1)
+    zero = np.all(grid == 0.0, axis=1)
+    upright = low[zero][0] if zero.any() else 0.0
     self_gap = (
         np.asarray(self_clearances(robot.spheres, centers)).min(axis=-1) if len(robot.spheres.self_pairs) else np.inf
     )
-    ok = (low >= 0.0) & (self_gap >= CARRY_CLEARANCE)
+    ok = (low >= min(0.0, upright) - 1e-9) & (self_gap >= CARRY_CLEARANCE)
     if not ok.any():
         return np.zeros(robot.chain.dof)
     score = np.where(ok, reach + 1e-6 * np.abs(grid).sum(axis=1), np.inf)  # ties: the least bent

@@ -97,3 +97,49 @@ def patch_fixed_plan(patch_plan):
     result = planner.plan(fixed, PATCH_SEQUENCES)
     assert result.failures == []
     return part, plan_data(result, planner, fixed, "dome-patch", None, "fixed.alloc.json#0")
+
+
+TIGHT = 8.0  # s: the patch's t^t for `tight_patch_plan` (a drive and a fold take 10-12 s)
+
+
+@pytest.fixture(scope="session")
+def tight_patch_plan(patch_plan, tmp_path_factory):
+    """`fpjax plan` of the patch's allocation (its instance file naming the dome's mesh) with t^t = 8 s
+    (8.4 s for the second AIR): transitions short of their windows, so the plan waits (planning/stage2.py).
+    Returns (part, the Stage2 that plan_solution returned to the command, what it printed, the plan file)."""
+    import contextlib
+    import io
+
+    from fpjax.cli import main
+    from fpjax.instance_file import save_instance
+    from fpjax.planning import stage2
+    from tests.test_planner import write_patch_allocation
+
+    part, _, airs, _, _ = patch_plan
+    folder = tmp_path_factory.mktemp("tight")
+    part.mesh.export(folder / "dome.stl")
+    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
+    tight = [
+        {
+            "name": a.name,
+            "speed": a.speed,
+            "transition_time": TIGHT + 0.4 * i,
+            "idle_weight": 1.0,
+            "base": {"mobile": True},
+        }
+        for i, a in enumerate(airs)
+    ]
+    alloc = write_patch_allocation(folder, tight)
+    got = []
+    plan_solution = stage2.plan_solution
+
+    def recorded(*args, **kwargs):
+        got.append(plan_solution(*args, **kwargs))
+        return got[-1]
+
+    out, printed = folder / "tight.plan.json", io.StringIO()
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
+        mp.setattr(stage2, "plan_solution", recorded)
+        code = main(["plan", alloc, "--quiet", "-o", str(out)])
+    assert code == 0, printed.getvalue()
+    return part, got[0], printed.getvalue(), out

@@ -92,14 +92,15 @@ ALLOCATION = Rules(
 )
 PLAN = Rules(
     free=("report", "allocation", "robots[].name"),
-    optional=("instance_file", "report", "robots[].self_collision_ignore", *_opt),
-    maps=("robots[].self_collision_ignore",),
-    nullable=("steps[].poses[].waypoint",),
+    optional=("instance_file", "report", "robots[].self_collision_ignore", "motion", "waits", *_opt),
+    maps=("robots[].self_collision_ignore", "waits"),
+    nullable=("steps[].poses[].waypoint", "motion.limits.carry"),
     ids=(
         "sequences[][]",
         "robots[].joint_names[]",
         "robots[].self_collision_ignore.*[]",
         "steps[].poses[].waypoint",
+        "motion.layings[][].path",
     ),
     unique=("sequences[]", "robots[].joint_names"),
     domain=(
@@ -108,6 +109,13 @@ PLAN = Rules(
         ("robots[].roller.radius", (0.07, 0.0, -0.05)),
         ("robots[].roller.deformation", ([0.02, 0.0], [-0.01, 0.02], [0.0, 0.06])),
         ("robots[].spheres.*[].radius", (0.0, -0.1)),
+        ("waits.*", (0.0, -1.0)),
+        ("motion.limits.joint_velocity", (0.0, -1.0)),
+        ("motion.limits.knot_spacing", (0.0,)),
+        ("motion.limits.lift", (-0.1,)),
+        ("motion.moves[][].kind", ("fly", "laying")),
+        ("motion.moves[][].t0", (-1.0,)),
+        ("motion.layings[][].times", ([1.0, 0.5],)),
     ),
 )
 _opt, _dom = _airs("")

@@ -16,6 +16,7 @@ from fpjax.cli import main
 from fpjax.instance_file import instance_to_json, load_instance, save_instance
 from fpjax.kinematics.robots import ROBOTS_DIR, load_robot
 from fpjax.plan_file import load_plan, plan_to_json
+from fpjax.planning.motion_check import plan_motions
 from fpjax.planning.validate import resolve
 from tests import fuzzing
 from tests.instances import PATCH_SEQUENCES
@@ -87,16 +88,28 @@ def write_valid_files(folder, part, airs, plan) -> dict:
 
 
 @pytest.fixture(scope="module")
-def files(patch_plan, tmp_path_factory):
-    """Valid files of every kind (`write_valid_files`) of the session's patch plan: (part, folder, docs)."""
-    part, _, airs, _, plan = patch_plan
+def files(patch_plan, tight_patch_plan, tmp_path_factory):
+    """Valid files of every kind (`write_valid_files`) of the session's patch plans: (part, folder, docs). The
+    plan is the one with transitions too short (conftest.py), so it has waits and motion."""
+    part, _, airs, _, _ = patch_plan
     folder = tmp_path_factory.mktemp("valid")
+    plan = tight_patch_plan[1].plan
+    assert plan.waits and plan.motion is not None
     return part, folder, write_valid_files(folder, part, airs, plan)
+
+
+def read_plan_and_motion(path, part):
+    """What `fpjax validate` reads before it checks: the plan, its waypoints against the part, and its motion
+    (each laying on the AIR's next tool-path, with every step time)."""
+    plan = load_plan(path)
+    waypoint_of, _ = resolve(plan, part, str(path))
+    if plan.motion is not None:
+        plan_motions(plan, waypoint_of, list(part.instance.ids), str(path))
 
 
 READERS = {
     "allocation": (fuzzing.ALLOCATION, lambda part: lambda p: load_allocation(p, part.instance)),
-    "plan": (fuzzing.PLAN, lambda part: lambda p: resolve(load_plan(p), part, str(p))),
+    "plan": (fuzzing.PLAN, lambda part: lambda p: read_plan_and_motion(p, part)),
     "airs": (fuzzing.AIRS, lambda part: read_airs_file),
     "instance": (fuzzing.INSTANCE, lambda part: load_instance),
     "spheres": (fuzzing.SPHERES, lambda part: lambda p: load_robot(str(URDF), spheres=str(p))),
@@ -120,6 +133,10 @@ def test_json_readers_refuse_every_mutation(files, tmp_path, name):
     assert tally.failures == 0, tally.summary()
     assert tally.refused == COUNT
     assert len(tally.kinds) >= 8  # every kind that applies was tried (airs files have no ids)
+    if name == "plan":  # its motion and its waits were among the places mutated (the same draws again)
+        rng = np.random.default_rng(0)
+        where = [fuzzing.json_mutation(docs[name], rules, rng).where for _ in range(COUNT)]
+        assert sum(w.startswith("motion") for w in where) >= 25 and sum(w.startswith("waits") for w in where) >= 1
 
 
 def test_sphere_files_in_yaml_refuse_every_mutation(files, tmp_path):

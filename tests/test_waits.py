@@ -13,57 +13,16 @@ import pytest
 from fpjax.errors import InputError
 from fpjax.plan_file import load_plan, parse_plan, plan_to_json, save_plan
 from fpjax.planning.execution import schedule_visits
-from fpjax.planning.stage2 import WAIT_MARGIN, plan_solution
+from fpjax.planning.stage2 import WAIT_MARGIN
 from fpjax.planning.validate import validate_plan
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # the patch's planner is compiled on that worker
 
-TIGHT = 8.0  # s: the patch's transitions with this t^t need more (a drive and a fold take 10-12 s)
+# tight_patch_plan (conftest.py): the patch planned by `fpjax plan` with transitions too short for their moves.
 
 
-@pytest.fixture(scope="module")
-def waited(patch_plan, tmp_path_factory):
-    """`fpjax plan` of the patch's allocation with t^t = 8 s (8.4 s for the second AIR): (part, the Stage2
-    that plan_solution returned to the command, what the command printed, the plan file)."""
-    import contextlib
-    import io
-
-    from fpjax.cli import main
-    from fpjax.instance_file import save_instance
-    from fpjax.planning import stage2
-    from tests.test_planner import write_patch_allocation
-
-    part, _, airs, _, _ = patch_plan
-    folder = tmp_path_factory.mktemp("tight")
-    part.mesh.export(folder / "dome.stl")
-    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
-    tight = [
-        {
-            "name": a.name,
-            "speed": a.speed,
-            "transition_time": TIGHT + 0.4 * i,
-            "idle_weight": 1.0,
-            "base": {"mobile": True},
-        }
-        for i, a in enumerate(airs)
-    ]
-    alloc = write_patch_allocation(folder, tight)
-    got = []
-
-    def recorded(*args, **kwargs):
-        got.append(plan_solution(*args, **kwargs))
-        return got[-1]
-
-    out, printed = folder / "tight.plan.json", io.StringIO()
-    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
-        mp.setattr(stage2, "plan_solution", recorded)
-        code = main(["plan", alloc, "--quiet", "-o", str(out)])
-    assert code == 0, printed.getvalue()
-    return part, got[0], printed.getvalue(), out
-
-
-def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(waited):
-    part, got, printed, path = waited
+def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(tight_patch_plan):
+    part, got, printed, path = tight_patch_plan
     plan, report = got.plan, got.plan.report
     assert load_plan(path).waits == plan.waits  # what the command wrote
     # The first round's motion had transitions short of their windows; the waits are their shortfalls with
@@ -112,8 +71,8 @@ def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(waited):
     assert "feasible: every constraint holds" in printed
 
 
-def test_the_validator_checks_the_steps_against_the_waits(waited):
-    part, got, _, _ = waited
+def test_the_validator_checks_the_steps_against_the_waits(tight_patch_plan):
+    part, got, _, _ = tight_patch_plan
     plan = got.plan
     dropped = next(iter(plan.waits))
     edited = dataclasses.replace(plan, waits={p: s for p, s in plan.waits.items() if p != dropped})
@@ -126,8 +85,8 @@ def test_the_validator_checks_the_steps_against_the_waits(waited):
     assert len(off) == m_count and min(off) == pytest.approx(plan.waits[dropped], abs=1e-6)
 
 
-def test_waits_round_trip_through_the_plan_file_and_bad_ones_are_named(waited, tmp_path):
-    _, got, _, _ = waited
+def test_waits_round_trip_through_the_plan_file_and_bad_ones_are_named(tight_patch_plan, tmp_path):
+    _, got, _, _ = tight_patch_plan
     path = tmp_path / "tight.plan.json"
     save_plan(got.plan, path)
     back = load_plan(path)

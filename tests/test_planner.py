@@ -241,19 +241,23 @@ def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_pa
     inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
     dome_part[1].export(tmp_path / "dome.stl")
     save_instance(inst, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")  # the part: the dome
+    # Transitions of 8 s, too short for their moves (conftest.TIGHT): a plan with unreached waypoints is not
+    # planned again with waits (planning/stage2.py), its short transitions only reported.
     airs = [
-        {"name": f"air{i + 1}", "speed": 0.1, "transition_time": 19.72, "idle_weight": 1.0, "base": {"mobile": True}}
+        {"name": f"air{i + 1}", "speed": 0.1, "transition_time": 8.0, "idle_weight": 1.0, "base": {"mobile": True}}
         for i in range(2)
     ]
     alloc = write_patch_allocation(tmp_path, airs)
     out = tmp_path / "plan.json"
     assert main(["plan", alloc, "--quiet", "-o", str(out)]) == 1
     text = capsys.readouterr().out
+    assert "rounds" not in text and "waits:" not in text and "a wait of" in text
     # Three metres up: out of reach of any base pose the mobile AIR may take, proven by its reach bound.
     assert "unreached: AIR 1 tool-path L2-P13 waypoint 0 (step 10): out of reach of every base pose (proven)" in text
     assert "NOT feasible" in text
     plan = json.loads(out.read_text())
-    assert plan["format"] == "fpjax-plan/5" and plan["report"]["feasible"] is False
+    assert plan["format"] == "fpjax-plan/5" and plan["report"]["feasible"] is False and "waits" not in plan
+    assert any(r["constraint"] == "transition_time" for r in plan["report"]["motion"]["violations"])
     assert {u["toolpath"] for u in plan["report"]["unreached"]} == {"L2-P13"}
     assert {(u["reason"], u["of"]) for u in plan["report"]["unreached"]} == {("out of reach", "every base")}
     names = {v["constraint"] for v in plan["report"]["violations"] if v.get("waypoint", "").startswith("L2-P13/")}

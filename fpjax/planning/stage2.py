@@ -5,7 +5,8 @@ A transition whose moves need more time than Stage 1's schedule gives it (the mo
 `transition_time` rows) is not played faster: the tool-path after it waits (its shortfall plus
 `WAIT_MARGIN`), the schedule shifts by MODEL.md's rule (timeline.py, execution.schedule_visits) and the
 steps are planned again. A re-planned step may solve other poses, so this repeats until every transition
-fits, at most `WAIT_ROUNDS` times; what still does not fit is reported as before.
+fits, at most `WAIT_ROUNDS` times; what still does not fit is reported as before, and so are the short
+transitions of a plan with unreached waypoints (not feasible in any case: it is not planned again).
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ def plan_solution(
         seconds |= {"steps": seconds["steps"] + t1 - t0, "motion": t2 - t1, "check": time.perf_counter() - t2}
         more = transition_waits(report["motion"]["violations"]) if report.get("motion") else {}
         short.append(more)
-        if not more or len(short) > WAIT_ROUNDS:
+        # A plan with unreached waypoints is not feasible whatever its transitions: no re-plan for it.
+        if not more or result.failures or len(short) > WAIT_ROUNDS:
             break
         scale, extra = WAIT_MARGIN
         for pid, shortfall in more.items():

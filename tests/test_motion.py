@@ -836,6 +836,31 @@ def tracks_of(plan, part, motions):
     return roller_tracking(plan.robot, plan.base_z, motions, visits, waypoints, normals, 0.01)
 
 
+@pytest.mark.parametrize("short", [0.02, 0.05])
+def test_a_knot_whose_joint_is_held_at_its_limit_keeps_the_roller_on_its_point(robot, short):
+    # A roller frame whose solution needs joint 2 `short` rad past its (tightened) upper limit: solved with
+    # the orientation at full weight the centre misses by centimetres; the laying's knots then come again
+    # with the orientation as a tie-break, and the centre (forward kinematics here) is on its point.
+    import types
+
+    from fpjax.planning.laying import POSITION_TOLERANCE, LayingPlanner
+
+    q_star = np.array([0.3, -0.4, 1.2, 0.2, 0.8, -0.3])
+    frame = transforms(robot, np.zeros(3), 0.0, q_star)[-1]
+    lower, upper = robot.lower.copy(), robot.upper.copy()
+    upper[1] = q_star[1] - short
+    q0 = q_star.copy()
+    q0[1] = upper[1]
+    planner = LayingPlanner(robot)
+    planner.robot = types.SimpleNamespace(lower=lower, upper=upper)  # what the knots are solved within
+    strict = planner._solve(q0[None], np.eye(4)[None], frame[None, :3, 3], frame[None, :3, :3], lower, upper)
+    q, (position, _) = planner._continued([q0], np.array([0]), [np.eye(4)], [frame[:3, 3]], [frame[:3, :3]])
+    assert float(strict[1][0]) > 0.4 * short  # 10 and 25 mm
+    got = transforms(robot, np.zeros(3), 0.0, q[0])[-1]
+    assert np.linalg.norm(got[:3, 3] - frame[:3, 3]) == pytest.approx(position, abs=1e-12)
+    assert position <= POSITION_TOLERANCE and q[0][1] == upper[1] and np.all(q[0] >= lower)
+
+
 @pytest.fixture(scope="module")
 def patch_tracks(patch_motion):
     """tracks_of the patch motion (as planned): computed once for the tests that read it."""

@@ -38,6 +38,8 @@ SWITCHES = np.linspace(0.1, 0.9, 17)  # start_law's switches tried at each end o
 TURNS = np.linspace(0.1, 0.9, 5)  # two_segment_laws' f0 and f1 tried (tool-paths of 5 waypoints or more)
 PASSING = np.linspace(0.6, 1.8, 7)  # and its c: the speed at the second waypoint, in laying speeds
 MAX_STEP = 0.1  # rad: the most a Gauss-Newton step moves a joint while following (a knot is 1 cm on)
+POSITION_TOLERANCE = 1e-5  # m: a knot's centre farther off its point is solved again with the orientation
+LOOSE = 1e-3  # weighed this much less: the centre first, the orientation only a tie-break
 BATCH = 256  # knots are solved in batches of a multiple of this many (one compiled shape per multiple)
 
 
@@ -174,6 +176,8 @@ class LayingPlanner:
         self._acceleration = coordinate_limits(limits, robot.joint_velocity(limits.joint_velocity))[1]
         core = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT, max_step=MAX_STEP)
         self._solve = jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, None, None)))
+        loose = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT * LOOSE, max_step=MAX_STEP)
+        self._solve_loose = jax.jit(jax.vmap(loose, in_axes=(0, 0, 0, 0, None, None)))
 
     def knots(self, visits, base_z: float, waypoints, normals):
         """One AIR's visits [(k, times [M], poses [M, 9])] (motion.air_visits, every waypoint of each
@@ -238,7 +242,7 @@ class LayingPlanner:
         if M == 2:
             law = rest_to_rest(h[0])
             s = np.linspace(0.0, h[0], len(where))
-            return times[0] + s, geometry(law(s)[0])
+            return times[0] + s, self._inside(geometry(law(s)[0]))
         out_t, out_q = times[m] + (where - m) * h[m], q.copy()
         for sign in (1.0, -1.0):
             options = self._starts(geometry, times, sign)
@@ -248,6 +252,11 @@ class LayingPlanner:
             peaks = [p for _, _, p in laid]
             out_t, out_q, _ = laid[int(np.argmin(peaks))]
         return out_t, out_q
+
+    def _inside(self, q):
+        """Joints [K, 6] clipped to the arm's limits: the spline through knots at a limit (a joint the IK held
+        there) overshoots it between them."""
+        return np.clip(q, self.robot.lower, self.robot.upper)
 
     def _starts(self, geometry, times, sign):
         """The starts tried at a tool-path's first waypoint (sign 1) or, mirrored, its last (sign -1), along
@@ -291,10 +300,10 @@ class LayingPlanner:
         inside = np.flatnonzero((where > lo) & (where < hi) & (np.abs(where - np.round(where)) > 1e-12))
         if sign > 0:
             even = _even(t[inside] - times[0], times[lo : hi + 1] - times[0])
-            t[inside], q[inside] = times[0] + even, geometry(law(even)[0])
+            t[inside], q[inside] = times[0] + even, self._inside(geometry(law(even)[0]))
         else:
             even = _even(times[-1] - t[inside], times[-1] - times[lo : hi + 1][::-1])
-            t[inside], q[inside] = times[-1] - even, geometry(M - 1 - law(even)[0])
+            t[inside], q[inside] = times[-1] - even, self._inside(geometry(M - 1 - law(even)[0]))
         poses = np.concatenate([np.zeros((len(t), 3)), q], axis=1)
         lay = Laying(0, t, poses, self.robot.lower, self.robot.upper)
         acc = lay.evaluate(np.linspace(times[lo], times[hi], 40 * (hi - lo) * 10 + 1))[2][:, 3:]
@@ -328,6 +337,15 @@ class LayingPlanner:
             first = np.concatenate([start, start[:1].repeat(len(pad) - len(lanes), 0)])
             got = self._solve(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
             q[lanes], position[lanes], rotation[lanes] = (np.asarray(g)[: len(lanes)] for g in got)
+            # Where the orientation cannot be held with the roller on its point (a joint held at its limit),
+            # the point comes first: MODEL.md bounds the orientation at the waypoints only.
+            off = lanes[position[lanes] > POSITION_TOLERANCE]
+            if len(off):
+                pad = np.concatenate([off, np.full(BATCH * int(np.ceil(len(off) / BATCH)) - len(off), off[0])])
+                got = self._solve_loose(
+                    q[pad], roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper
+                )
+                q[off], position[off], rotation[off] = (np.asarray(g)[: len(off)] for g in got)
         return q, (float(position.max()), float(rotation.max()))
 
 

@@ -19,6 +19,7 @@ Used by tests/test_fuzz.py (a few hundred a reader) and benchmarks/fuzz_readers.
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import re
@@ -38,7 +39,8 @@ from fpjax.errors import InputError
 # any one key.
 
 
-def _regex(patterns, below: bool = False) -> re.Pattern:
+@functools.cache  # a mutation matches every node of its document against the same rules
+def _regex(patterns: tuple[str, ...], below: bool = False) -> re.Pattern:
     """A regex matching paths that `patterns` name (and, `below`, everything under them)."""
     parts = [re.escape(p).replace(r"\*", r"[^.\[]+") for p in patterns]
     tail = r"($|[.\[].*)" if below else "$"
@@ -279,7 +281,7 @@ def _try(kind, doc, nodes, rules, rng, text):
         _get(out, path)[:] = value[: i + 1] + [value[i]] + value[i + 1 :]
         return Mutation(kind, norm, _dump(out))
     if kind == "domain":
-        targets = [(p, n, bad) for p, n, _ in nodes for pattern, bad in rules.domain if _regex([pattern]).match(n)]
+        targets = [(p, n, bad) for p, n, _ in nodes for pattern, bad in rules.domain if _regex((pattern,)).match(n)]
         picked = _pick(rng, targets)
         if picked is None:
             return None
@@ -398,6 +400,7 @@ class Tally:
     crashed: list = field(default_factory=list)  # (mutation, traceback)
     bad_message: list = field(default_factory=list)  # (mutation, message)
     kinds: Counter = field(default_factory=Counter)
+    places: Counter = field(default_factory=Counter)  # mutations by the top-level key they changed
 
     @property
     def failures(self) -> int:
@@ -418,6 +421,7 @@ def check(read: Callable[[Path], object], path: Path, mutation: Mutation, tally:
     """Write the mutation to `path`, read it, and count what happened."""
     path.write_bytes(mutation.data)
     tally.kinds[mutation.kind] += 1
+    tally.places[re.split(r"[.\[]", mutation.where, maxsplit=1)[0]] += 1
     try:
         read(path)
     except InputError as err:

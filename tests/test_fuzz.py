@@ -133,10 +133,8 @@ def test_json_readers_refuse_every_mutation(files, tmp_path, name):
     assert tally.failures == 0, tally.summary()
     assert tally.refused == COUNT
     assert len(tally.kinds) >= 8  # every kind that applies was tried (airs files have no ids)
-    if name == "plan":  # its motion and its waits were among the places mutated (the same draws again)
-        rng = np.random.default_rng(0)
-        where = [fuzzing.json_mutation(docs[name], rules, rng).where for _ in range(COUNT)]
-        assert sum(w.startswith("motion") for w in where) >= 25 and sum(w.startswith("waits") for w in where) >= 1
+    if name == "plan":  # its motion and its waits were among the places mutated
+        assert tally.places["motion"] >= 25 and tally.places["waits"] >= 1, tally.places
 
 
 def test_sphere_files_in_yaml_refuse_every_mutation(files, tmp_path):

@@ -228,12 +228,13 @@ def cmd_plan(args) -> int:
     )
     result, plan, report, sec = got.result, got.plan, got.plan.report, got.seconds
     save_plan(plan, args.output)  # no timings in the file: the same seed writes the same file
-    rounds = f" in {got.rounds} rounds (waits added, below)" if got.rounds > 1 else ""
+    rounds = f" over {got.rounds} rounds (waits added, below)" if got.rounds > 1 else ""
+    last = "the last round's " if got.rounds > 1 else ""
     print(
         f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
         f"{len(plan.times)} steps{f' (the first {args.steps} only)' if args.steps else ''}, {result.base_moves} base "
         f"moves; planned in {scene_seconds + sec['steps']:.1f} s{rounds} "
-        f"(scene {scene_seconds:.1f} s, start poses {result.seconds['start_poses']:.1f} s, steps "
+        f"(scene {scene_seconds:.1f} s; {last}start poses {result.seconds['start_poses']:.1f} s, steps "
         f"{result.seconds['steps']:.1f} s, of which placing bases {result.seconds['placing']:.1f} s; the first run of a session includes compiling), "
         f"motion (layings and transitions) in {sec['motion']:.1f} s, validated in {sec['check']:.1f} s"
     )

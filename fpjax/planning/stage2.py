@@ -27,7 +27,7 @@ WAIT_MARGIN = (1.1, 0.1)  # a short transition's wait: its shortfall times 1.1, 
 @dataclass
 class Stage2:
     """What `plan_solution` returns: the last round's steps (`result`), its PlanData (`plan`, its report
-    set) and the seconds spent: planning the steps (every round), the motion and the checks (the last)."""
+    set) and the seconds spent over every round: planning the steps, the motion, the checks."""
 
     result: PlanResult
     plan: object  # fpjax.plan_file.PlanData
@@ -61,7 +61,7 @@ def plan_solution(
     unreached waypoints, and `feasible` needs none."""
     model = PartModel.of(part)
     waits: dict[str, float] = {}
-    seconds = {"steps": 0.0}
+    seconds: dict[str, float] = {}
     short = []
     while True:
         t0 = time.perf_counter()
@@ -72,7 +72,8 @@ def plan_solution(
             plan.motion = plan_motion(plan, part, limits, model)
         t2 = time.perf_counter()
         report = validate_all(plan, part, file, model)
-        seconds |= {"steps": seconds["steps"] + t1 - t0, "motion": t2 - t1, "check": time.perf_counter() - t2}
+        for key, spent in (("steps", t1 - t0), ("motion", t2 - t1), ("check", time.perf_counter() - t2)):
+            seconds[key] = seconds.get(key, 0.0) + spent
         more = transition_waits(report["motion"]["violations"]) if report.get("motion") else {}
         short.append(more)
         # A plan with unreached waypoints is not feasible whatever its transitions: no re-plan for it.

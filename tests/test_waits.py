@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 
+from fpjax.config import AIRSpec
 from fpjax.errors import InputError
 from fpjax.plan_file import load_plan, parse_plan, plan_to_json, save_plan
 from fpjax.planning.execution import schedule_visits
@@ -118,7 +119,7 @@ def test_schedule_visits_adds_each_wait_after_the_max_of_ready_and_release():
         np.array([[0.0, 0, 0], [4, 0, 0]]),
         np.array([[0.0, 0, 0], [1, 0, 0]]),
     ]
-    airs = [type("A", (), {"transition_time": 1.0, "speed": 1.0})()] * 2
+    airs = [AIRSpec("a", speed=1.0, transition_time=1.0)] * 2
     due = schedule_visits(waypoints, [[], [], [1]], [0, 0, 1], airs, [[0, 2], [1]], {1: 2.0})
     # B: 1 + 2 = 3 to 7; A: 1 to 2; C: max(2 + 1, 7) = 7 to 8.
     assert [(d.k, d.time) for d in due[0]] == [(0, 1.0), (0, 2.0), (2, 7.0), (2, 8.0)]

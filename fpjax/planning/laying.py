@@ -330,22 +330,21 @@ class LayingPlanner:
             return q, (0.0, 0.0)
         roots, targets_p, targets_r = (np.asarray(a, np.float64) for a in (roots, targets_p, targets_r))
         position, rotation = np.zeros(K), np.zeros(K)
-        for d in range(int(depth.max()) + 1):
-            lanes = np.flatnonzero(depth == d)
-            start = q[lanes] if d == 0 else q[lanes - 1]  # a segment's knots lie in order in the lists
+
+        def solve(kernel, lanes, start):  # knots `lanes` from joints start [len(lanes), 6], padded to BATCH
             pad = np.concatenate([lanes, np.full(BATCH * int(np.ceil(len(lanes) / BATCH)) - len(lanes), lanes[0])])
             first = np.concatenate([start, start[:1].repeat(len(pad) - len(lanes), 0)])
-            got = self._solve(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
+            got = kernel(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
             q[lanes], position[lanes], rotation[lanes] = (np.asarray(g)[: len(lanes)] for g in got)
+
+        for d in range(int(depth.max()) + 1):
+            lanes = np.flatnonzero(depth == d)
+            solve(self._solve, lanes, q[lanes] if d == 0 else q[lanes - 1])  # a segment's knots lie in order
             # Where the orientation cannot be held with the roller on its point (a joint held at its limit),
             # the point comes first: MODEL.md bounds the orientation at the waypoints only.
             off = lanes[position[lanes] > POSITION_TOLERANCE]
             if len(off):
-                pad = np.concatenate([off, np.full(BATCH * int(np.ceil(len(off) / BATCH)) - len(off), off[0])])
-                got = self._solve_loose(
-                    q[pad], roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper
-                )
-                q[off], position[off], rotation[off] = (np.asarray(g)[: len(off)] for g in got)
+                solve(self._solve_loose, off, q[off])
         return q, (float(position.max()), float(rotation.max()))
 
 

@@ -303,13 +303,15 @@ def _doing(motion: AirMotion, t: float, labels) -> str:
     return "holding"
 
 
-def plan_motions(plan, waypoint_of, labels=None, file: str = "plan") -> list[AirMotion]:
+def plan_motions(plan, waypoint_of, labels=None, file: str = "plan", visits=None) -> list[AirMotion]:
     """Every AIR's motion as a PlanData holds it: its layings' knots on the bases of its steps
-    (waypoint_of[t][i] = (k, m) or None, `validate.resolve`; `labels` the tool-paths' ids) and its moves.
-    A laying that is not the AIR's next tool-path by the steps, or lacks one of its waypoints' step times
-    among its knot times, is an InputError naming `motion.layings[i][j]`."""
+    (waypoint_of[t][i] = (k, m) or None, `validate.resolve`; `labels` the tool-paths' ids; `visits` their
+    `motion.air_visits`, when computed already) and its moves. A laying that is not the AIR's next
+    tool-path by the steps, or lacks one of its waypoints' step times among its knot times, is an
+    InputError naming `motion.layings[i][j]`."""
     velocity = plan.robot.joint_velocity(plan.motion.limits.joint_velocity)
-    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
+    if visits is None:
+        visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
     rests = np.concatenate([plan.bases[0], plan.joints[0]], axis=-1)  # an AIR with nothing to lay stays there
     out = []
     for i, (air, moves, rest) in enumerate(zip(visits, plan.motion.moves, rests)):
@@ -372,10 +374,10 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
         return report
     waypoint_of, _ = resolve(plan, part, file)
     labels = list(part.instance.ids)
-    motions = plan_motions(plan, waypoint_of, labels, file)
+    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
+    motions = plan_motions(plan, waypoint_of, labels, file, visits)
     motion = check_motion(plan.robot, plan.base_z, motions, model, plan.motion.limits, labels)
     inst = part.instance
-    visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
     tracks = roller_tracking(
         plan.robot,
         plan.base_z,
@@ -398,10 +400,11 @@ def validate_all(plan, part, file: str = "plan", model: PartModel | None = None)
         )
         motion["feasible"] = False
     waits = transition_waits(motion["violations"])
-    if waits:  # the makespan were each short transition given its wait (MODEL.md's schedule, shifted)
-        planned = {part.instance.index[pid]: s for pid, s in plan.waits.items()}
-        more = {part.instance.index[pid]: planned.get(part.instance.index[pid], 0.0) + s for pid, s in waits.items()}
-        motion["makespan"], motion["shifted_makespan"] = (_makespan(plan, part, w) for w in (planned, planned | more))
+    if waits:  # the makespan were each short transition given its wait too (MODEL.md's schedule, shifted)
+        more = {pid: plan.waits.get(pid, 0.0) + s for pid, s in waits.items()}
+        motion["makespan"], motion["shifted_makespan"] = (
+            _makespan(plan, part, w) for w in (plan.waits, plan.waits | more)
+        )
     report["motion"] = motion
     report["feasible"] = report["feasible"] and motion["feasible"]
     return report
@@ -417,13 +420,14 @@ def transition_waits(violations: list[dict]) -> dict[str, float]:
     return waits
 
 
-def _makespan(plan, part, waits) -> float:
-    """s: the last waypoint's time of the plan's sequences by execution.schedule_visits, with `waits`."""
+def _makespan(plan, part, waits: dict[str, float]) -> float:
+    """s: the last waypoint's time of the plan's sequences by execution.schedule_visits, with `waits` {id: s}."""
     inst = part.instance
     waypoints = inst.path_waypoints
     prerequisites = [list(np.flatnonzero(inst.prerequisites[k])) for k in range(inst.n_paths)]
     sequences = [[inst.index[p] for p in seq] for seq in plan.sequences]
-    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, waits)
+    shift = {inst.index[pid]: s for pid, s in waits.items()}
+    due = schedule_visits(waypoints, prerequisites, list(inst.layer), plan.airs, sequences, shift)
     return max((d[-1].time for d in due if d), default=0.0)
 
 

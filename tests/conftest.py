@@ -111,14 +111,13 @@ def tight_patch_plan(patch_plan, tmp_path_factory):
     import io
 
     from fpjax.cli import main
-    from fpjax.instance_file import save_instance
     from fpjax.planning import stage2
+    from tests.instances import save_patch
     from tests.test_planner import write_patch_allocation
 
     part, _, airs, _, _ = patch_plan
     folder = tmp_path_factory.mktemp("tight")
-    part.mesh.export(folder / "dome.stl")
-    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
+    save_patch(folder, part.instance, part.mesh)
     tight = [
         {
             "name": a.name,

@@ -105,3 +105,11 @@ def validate_chain(part, planner, base, joints, k):
         [None],
         PartModel.of(part),
     )
+
+
+def save_patch(folder, instance, mesh) -> None:
+    """`folder`/patch.json: an instance file of `instance` naming the mesh it writes beside it (dome.stl)."""
+    from fpjax.instance_file import save_instance
+
+    mesh.export(folder / "dome.stl")
+    save_instance(instance, folder / "patch.json", mesh=folder / "dome.stl")

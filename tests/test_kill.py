@@ -22,6 +22,7 @@ import pytest
 from experiments import igd_convergence
 from fpjax.cli import main
 from fpjax.instance_file import save_instance
+from tests.instances import save_patch
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
 
@@ -94,8 +95,7 @@ def patch_files(patch_plan, tmp_path_factory):
 
     part, _, airs, _, plan = patch_plan
     folder = tmp_path_factory.mktemp("kill")
-    part.mesh.export(folder / "dome.stl")
-    save_instance(part.instance, folder / "patch.json", mesh=folder / "dome.stl")
+    save_patch(folder, part.instance, part.mesh)
     (folder / "allocation.json").write_text(json.dumps(allocation_document(part, airs)))
     (folder / "plan.json").write_text(json.dumps({**plan_to_json(plan), "instance_file": "patch.json"}))
     return folder

@@ -733,13 +733,12 @@ def test_the_exported_trajectories_hold_the_plan_at_its_waypoints(patch_motion, 
     import yaml
 
     from fpjax.cli import main
-    from fpjax.instance_file import save_instance
     from fpjax.plan_file import save_plan
+    from tests.instances import save_patch
 
     part, _, plan, _ = patch_motion
     save_plan(plan, tmp_path / "plan.json")
-    part.mesh.export(tmp_path / "dome.stl")
-    save_instance(part.instance, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")
+    save_patch(tmp_path, part.instance, part.mesh)
     assert (
         main(
             [

@@ -17,7 +17,7 @@ from fpjax.planning import problem as problem_module
 from fpjax.planning.planner import Planner, SoFar, plan_data, visit_steps
 from fpjax.planning.problem import N_BASE, N_JOINTS, problem_key
 from fpjax.planning.validate import validate_plan
-from tests.instances import PATCH_SEQUENCES, patch_instance
+from tests.instances import PATCH_SEQUENCES, patch_instance, save_patch
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # one worker computes the session's patch plan
 
@@ -224,8 +224,7 @@ def test_the_command_plans_the_whole_patch_feasibly(patch_plan, tmp_path, capsys
     from fpjax.plan_file import plan_to_json
 
     part, _, airs, _, planned_data = patch_plan
-    part.mesh.export(tmp_path / "dome.stl")
-    save_instance(part.instance, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")
+    save_patch(tmp_path, part.instance, part.mesh)
     alloc = write_patch_allocation(tmp_path, plan_to_json(planned_data)["airs"])
     out = tmp_path / "plan.json"
     assert main(["plan", alloc, "--quiet", "-o", str(out)]) == 0
@@ -239,8 +238,7 @@ def test_the_command_plans_the_whole_patch_feasibly(patch_plan, tmp_path, capsys
 
 def test_unreachable_tool_path_is_reported_written_and_exits_1(dome_part, tmp_path, capsys):
     inst = patch_instance(dome_part, lift=("L2-P13", 3.0))  # three metres above the part
-    dome_part[1].export(tmp_path / "dome.stl")
-    save_instance(inst, tmp_path / "patch.json", mesh=tmp_path / "dome.stl")  # the part: the dome
+    save_patch(tmp_path, inst, dome_part[1])  # the part: the dome
     # Transitions of 8 s, too short for their moves (conftest.TIGHT): a plan with unreached waypoints is not
     # planned again with waits (planning/stage2.py), its short transitions only reported.
     airs = [

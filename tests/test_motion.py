@@ -168,8 +168,10 @@ def timed_turning(waypoints: int, joint: int, through: float):
 def test_of_the_starts_tried_the_one_whose_laying_needs_least_is_kept():
     # A joint path that turns all through its first two segments (q = 0.3 w^2 for w < 2, then straight),
     # 6 waypoints: the start within the first segment (the best switch by the law's own peak) and the start
-    # over two segments are laid through their knots; the knots kept are those of the one whose Laying
-    # needs less acceleration over the start, sampled finely here, and pass every waypoint on time.
+    # over two segments are laid through their knots; both need more than the limit here (the path runs
+    # past joint 3's limit, where the laying holds it), so the laws fitted to the path are laid too; the
+    # knots kept are those of the one whose Laying needs least acceleration over the start, sampled finely
+    # here, and pass every waypoint on time.
     planner, times, where, q, t, got = timed_turning(6, 2, 2.0)
 
     def peak(t, joints, until):
@@ -180,12 +182,15 @@ def test_of_the_starts_tried_the_one_whose_laying_needs_least_is_kept():
 
     geometry = CubicSpline(where, q)
     linear = times[np.minimum(where.astype(int), 4)] + (where - np.minimum(where.astype(int), 4)) * 0.8
-    tried = []
-    for spans, law in planner._starts(geometry, times, 1.0):
-        tt, qq, _ = planner._laid(linear, q.copy(), where, times, geometry, spans, law, 1.0, 6)
+    starts, fitted = planner._starts(geometry, times, 1.0), planner._fitted(geometry, times, 1.0)
+    assert len(starts) == 2 and len(fitted) >= 1  # within the first segment, and over two
+    tried, ratios = [], []
+    for spans, law in starts + fitted:
+        tt, qq, ratio = planner._laid(linear, q.copy(), where, times, geometry, spans, law, 1.0, 6)
         tried.append((peak(tt, qq, 0.8 * (spans[-1] + 1)), peak(tt, qq, 1.6)))
-    assert len(tried) == 2  # within the first segment, and over two
-    kept = min(tried)  # the one whose laying needs less over its own segments
+        ratios.append(ratio)
+    assert min(ratios[:2]) > 1.0  # the start laws need more than the limit
+    kept = min(tried)  # the one whose laying needs least over its own segments
     assert peak(t, got, 1.6) == pytest.approx(kept[1], rel=1e-9)
 
 
@@ -232,6 +237,103 @@ def test_the_start_law_is_chosen_for_the_least_joint_acceleration():
     np.testing.assert_allclose(got_q[1:10, 0], 0.6 * start_law(best, 0.8)(even)[0] ** 2, atol=1e-3)
     np.testing.assert_allclose(got_t[11:20], 0.8 + np.linspace(0, 0.8, 11)[1:-1], atol=1e-12)  # constant speed
     assert best < 1 / np.sqrt(2)
+
+
+def fd_law(law, h, n=40001):
+    """(s [n], u, u', u'') of a law over [0, h], u' and u'' also by central differences of u (the law's own
+    u'' is piecewise constant: compared where it is smooth, away from its jumps)."""
+    s = np.linspace(0.0, h, n)
+    u, du, ddu = law(s)
+    return s, u, du, ddu, np.gradient(u, s), np.gradient(np.gradient(u, s), s)
+
+
+def test_a_fitted_start_on_a_straight_joint_path_is_the_least_peak_law():
+    # Hand-worked: along q = 0.6 u (d2 = 0) the joint's acceleration is 0.6 u'', and the least peak |u''| of
+    # a law from rest that covers the segment in h and leaves it at 1 / h is (1 + sqrt 2) / h^2 (start_law
+    # at switch 1 / sqrt 2), so the least scale of 2 rad/s^2 is 0.6 (1 + sqrt 2) / (2 h^2). With the
+    # velocity limit below that law's peak speed the law must cruise at it, and needs more (hand-worked too).
+    from fpjax.planning.laying import FITTED_GRID, fitted_law
+
+    h, k, limit = 0.8, 0.6, np.full(6, 2.0)
+    d1, d2 = np.zeros((FITTED_GRID, 6)), np.zeros((FITTED_GRID, 6))
+    d1[:, 1] = k
+    law, scale = fitted_law(d1, d2, h, limit, np.full(6, 10.0))
+    assert scale == pytest.approx(k * (1 + np.sqrt(2)) / (2 * h * h), rel=3e-3)
+    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    assert u[0] == 0 and du[0] == 0 and u[-1] == pytest.approx(1.0, abs=1e-12) and du[-1] == pytest.approx(1 / h)
+    np.testing.assert_allclose(fd1[1:-1], du[1:-1], atol=1e-4)
+    assert np.abs(k * ddu).max() <= scale * 2.0 * (1 + 1e-9)
+    slow = 1.5 / h  # u' of the cruise: below start_law's peak (1 + 1 / sqrt 2) / h
+    law, capped = fitted_law(d1, d2, h, limit, np.full(6, k * slow))
+    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    assert k * du.max() <= k * slow * (1 + 1e-9) and u[-1] == pytest.approx(1.0, abs=1e-12)
+    # Hand-worked: up to the cruise at a, along it, down to 1 / h at a, covering the segment in h.
+    a = (slow**2 - slow / h + 1 / (2 * h * h)) / (slow * h - 1)
+    assert capped == pytest.approx(k * a / 2.0, rel=3e-3) and capped > scale * 1.03
+    assert np.abs(k * ddu).max() <= capped * 2.0 * (1 + 1e-9)
+
+
+def test_a_fitted_law_between_two_speeds_on_a_straight_path_accelerates_evenly():
+    # Hand-worked: from 0.5 / h to 1.5 / h over the segment in h, u = 0.5 t / h + t^2 / (2 h^2) covers it
+    # exactly at the constant u'' = 1 / h^2, the least peak there is; the scale is 0.6 / (2 h^2).
+    from fpjax.planning.laying import FITTED_GRID, fitted_law
+
+    h = 0.8
+    d1, d2 = np.zeros((FITTED_GRID, 6)), np.zeros((FITTED_GRID, 6))
+    d1[:, 0] = 0.6
+    law, scale = fitted_law(d1, d2, h, np.full(6, 2.0), np.full(6, 10.0), 0.5 / h, 1.5 / h)
+    assert scale == pytest.approx(0.6 / (2 * h * h), rel=3e-3)
+    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    np.testing.assert_allclose(u, 0.5 * s / h + s * s / (2 * h * h), atol=2e-3)
+    assert du[0] == pytest.approx(0.5 / h) and du[-1] == pytest.approx(1.5 / h) and u[-1] == pytest.approx(1.0)
+
+
+def elbow_path(c: float):
+    """A joint path over 6 waypoints 0.88 s apart, 10 knots a segment, like an elbow that starts almost
+    straight: q3 = sqrt(0.04^2 + c w), q2 = -q3 / 2 (dq3/dw is 12.5 c at the start, 4 times less by w = 0.15 /
+    c). Returns (times, where, q)."""
+    times = np.arange(6) * 0.88
+    where = np.linspace(0, 5, 51)
+    q = np.zeros((51, 6))
+    q[:, 2] = np.sqrt(0.04**2 + c * where)
+    q[:, 1] = -0.5 * q[:, 2]
+    return times, where, q
+
+
+def test_a_start_that_the_laws_cannot_fit_within_the_limits_gets_a_law_fitted_to_its_path():
+    # Along an elbow that starts almost straight, the start laws (their switches and turns fixed in time)
+    # accelerate hardest where the elbow turns fastest per metre: laid through their knots they need 1.6 to
+    # 1.7 times the limit. The laws fitted to the path (fitted_law, within one segment and over two) need
+    # less, and the knots `_timed` keeps, laid as the plan lays them, hold the limit, sampled finely here
+    # (the fitted laws are tried only where the others break it: on a gentler elbow the knots stay those of
+    # the best start law).
+    from scipy.interpolate import CubicSpline
+
+    from fpjax.planning.laying import LayingPlanner
+
+    planner = LayingPlanner(load_robot())
+
+    def laid_peak(t, q):
+        lay = Laying(0, t, np.concatenate([np.zeros((len(t), 3)), q], 1), planner.robot.lower, planner.robot.upper)
+        return (np.abs(lay.evaluate(np.linspace(t[0], t[-1], 40001))[2][:, 3:]) / 2.0).max()
+
+    for c, fitted in ((0.15, True), (0.05, False)):
+        times, where, q = elbow_path(c)
+        geometry = CubicSpline(where, q)
+        linear = np.minimum(where.astype(int), 4) * 0.88 + (where - np.minimum(where.astype(int), 4)) * 0.88
+        starts = [
+            planner._laid(linear, q.copy(), where, times, geometry, spans, law, 1.0, 6)[2]
+            for spans, law in planner._starts(geometry, times, 1.0)
+        ]
+        t, got = planner._timed(times, where, q)
+        np.testing.assert_allclose(t[::10], times, atol=1e-12)
+        np.testing.assert_allclose(got[::10], q[::10], atol=1e-12)
+        if fitted:
+            assert min(starts) > 1.5
+            assert laid_peak(t, got) <= 1.0
+        else:
+            assert max(starts) < 1.0
+            assert laid_peak(t, got) == pytest.approx(min(starts), rel=0.02)
 
 
 def test_the_reference_follows_an_arc_on_its_plane_with_the_surface_frame():

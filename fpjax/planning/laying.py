@@ -12,7 +12,9 @@ by continuation from each segment's first waypoint, knot after knot), and joined
 
 The time law: constant speed between waypoints (the step times lay the tool-path at v); from rest over the
 first segment and to rest over the last by `start_law`, its switch chosen per tool-path for the least peak
-joint acceleration along the solved joint path (`LayingPlanner._timed`); one segment alone `rest_to_rest`.
+joint acceleration along the solved joint path (`LayingPlanner._timed`), or over two by `two_segment_laws`;
+where those need more than the limits, by `fitted_law`, time-optimal along the joint path itself; one
+segment alone `rest_to_rest`.
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ PROJECT_ITERATIONS = 6  # Newton steps of `Reference.project` (quadratic; from a
 SWITCHES = np.linspace(0.1, 0.9, 17)  # start_law's switches tried at each end of a tool-path, the best kept
 TURNS = np.linspace(0.1, 0.9, 5)  # two_segment_laws' f0 and f1 tried (tool-paths of 5 waypoints or more)
 PASSING = np.linspace(0.6, 1.8, 7)  # and its c: the speed at the second waypoint, in laying speeds
+FITTED_GRID = 201  # points along the segment at which `fitted_law` integrates its speed
+SCALES = np.geomspace(0.02, 50.0, 16)  # `fitted_law`'s first acceleration scales, refined between two
+SCALE_ROUNDS = 3  # times: the least scale found to 0.2 %
 MAX_STEP = 0.1  # rad: the most a Gauss-Newton step moves a joint while following (a knot is 1 cm on)
 POSITION_TOLERANCE = 1e-5  # m: a knot's centre farther off its point is solved again with the orientation
 LOOSE = 1e-3  # weighed this much less: the centre first, the orientation only a tie-break
@@ -87,6 +92,125 @@ def two_segment_laws(f0, c, f1, h0: float, h1: float, s):
         dw, ddw = np.where(inside, starts[i] + a * x, dw), np.where(inside, a, ddw)
         base = base + starts[i] * span + 0.5 * a * span * span
     return w, dw, ddw, ((p0 > 0) & (p1 > 0))[:, 0]
+
+
+def fitted_law(d1, d2, h: float, acceleration, velocity, begin: float = 0.0, end: float | None = None):
+    """The law over one segment (u from 0 to 1 in h s, from speed `begin` to `end` in segments per s; end
+    None: 1 / h, the laying speed) that needs the least joint acceleration along its joint path: d1, d2
+    [N, J] the path's dq/du and d2q/du2 at N even points of u, the joints' acceleration and velocity
+    limits [J]. With x = u'^2 each joint's acceleration d1 u'' + d2 x is linear in (u'', x): the
+    time-optimal law under the acceleration limits times a scale (numerical integration of the phase plane,
+    as TOPP: forward from `begin` at the greatest u'' the limits allow, back from `end` at the least, the
+    lower of the two and of the velocity limits; the slowest likewise, at the least u'' forward and the
+    greatest back) is found for the least scale at which the fastest arrives within h and the slowest not
+    before, and the two blended so that it arrives at h exactly. Returns (the
+    law as `start_law`'s, the scale), or None where no scale up to 50 gives a law of h s."""
+    d1, d2 = np.asarray(d1, np.float64), np.asarray(d2, np.float64)
+    du = 1.0 / (len(d1) - 1)
+    first, last = begin * begin, (1.0 / h if end is None else end) ** 2
+    scales, best = SCALES, None
+    for _ in range(SCALE_ROUNDS):
+        fastest, slowest = _extremes(d1, d2, du, scales, acceleration, velocity, first, last)
+        fits = np.flatnonzero((_duration(fastest, du) <= h) & (_duration(slowest, du) >= h))
+        if not len(fits):
+            break
+        i = fits[0]
+        best = (scales[i], fastest[i], slowest[i])
+        if i == 0:
+            break
+        scales = np.geomspace(scales[i - 1], scales[i], len(SCALES))
+    if best is None:
+        return None
+    # Exactly h: the constraints are linear in (u'', x), so a blend of the two holds within their scale.
+    scale, fastest, slowest = best
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _duration(((1 - mid) * slowest + mid * fastest)[None], du)[0] > h else (lo, mid)
+    x = (1 - hi) * slowest + hi * fastest
+    speed = np.sqrt(x)
+    dt = 2 * du / (speed[:-1] + speed[1:])
+    start = np.concatenate([[0.0], np.cumsum(dt)])
+    start *= h / start[-1]  # within 1e-15 already
+    push = np.diff(x) / (2 * du)  # u'' of each piece: x is linear in u at a constant u''
+    grid = np.arange(len(x)) * du
+
+    def law(s):
+        s = np.clip(np.asarray(s, np.float64), 0.0, h)
+        i = np.clip(np.searchsorted(start, s, side="right") - 1, 0, len(dt) - 1)
+        tau = s - start[i]
+        return grid[i] + speed[i] * tau + 0.5 * push[i] * tau * tau, speed[i] + push[i] * tau, push[i]
+
+    return law, float(scale)
+
+
+def _extremes(d1, d2, du, scales, acceleration, velocity, first, last):
+    """`fitted_law`'s fastest and slowest laws x = u'^2 [L, N] for each scale [L] of the acceleration limits,
+    from x = first to last: at the greatest u'' from first and the least back from last, the lower of the
+    two (each row all 0 where last cannot be reached); and at the least u'' from first and the greatest back
+    from last, the higher. u'' is constant between two points (x linear in u), and every joint's limit
+    holds with it at both of their ends (not only at the first, whose error grows with how fast the path
+    turns)."""
+    tiny = np.abs(d1) < 1e-12  # a joint the path does not move: no bound on u'', |d2 x| bounded below
+    safe = np.where(tiny, 1.0, d1)
+    slope = np.where(tiny, 0.0, -d2 / safe)  # [N, J]: u'' in [low + slope x, high + slope x]
+    half = scales[:, None, None] * acceleration / np.abs(safe)  # [L, N, J]
+    low, high = np.where(tiny, -np.inf, -half), np.where(tiny, np.inf, half)
+    # The most x at which some u'' satisfies every joint: low_j + slope_j x <= high_k + slope_k x for all j, k.
+    rise = slope[:, :, None] - slope[:, None, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cross = np.where(rise > 0, (high[:, :, None, :] - low[:, :, :, None]) / rise, np.inf).min(axis=(2, 3))
+        flat = np.where(tiny, scales[:, None, None] * acceleration / np.abs(d2), np.inf).min(-1)
+        fast = np.where(tiny, np.inf, (velocity / np.abs(safe)) ** 2).min(-1)
+    ceiling = np.minimum(np.minimum(cross, flat), fast)  # [L, N]
+    L, N = ceiling.shape
+
+    def lines(bound, other, here, there, step):
+        # A step's bound on u'' as lines in the x it starts from, a + b x: at its own point (`here`), and at
+        # the point it goes to (`there`), where x moves on by step * 2 u'' du; dividing by p = 1 - step 2 du
+        # slope there flips the bound (the other one's line) where p < 0.
+        with np.errstate(invalid="ignore", divide="ignore"):
+            p = 1.0 - step * 2 * du * slope[there]
+            far = np.where(p > 0, bound[:, there], np.where(p < 0, other[:, there], np.nan)) / p
+            a = np.concatenate([bound[:, here], far], -1)
+            b = np.concatenate([slope[here], np.where(p != 0, slope[there] / p, 0.0)], -1)
+        return np.nan_to_num(a, nan=np.inf if bound is high else -np.inf), b
+
+    ahead, behind = slice(0, N - 1), slice(1, N)
+    most_on, least_on = lines(high, low, ahead, behind, 1.0), lines(low, high, ahead, behind, 1.0)
+    least_back, most_back = lines(low, high, behind, ahead, -1.0), lines(high, low, behind, ahead, -1.0)
+    on = np.zeros((2, L, N))  # from first: the fastest, the slowest
+    back = np.zeros((2, L, N))  # back from last: likewise
+    on[:, :, 0] = np.minimum(first, ceiling[:, 0])
+    back[:, :, -1] = np.minimum(last, ceiling[:, -1])
+    for i in range(N - 1):
+        j = N - 2 - i
+        rate = np.stack(
+            [
+                np.min(most_on[0][:, i] + most_on[1][i] * on[0, :, i, None], -1),
+                np.max(least_on[0][:, i] + least_on[1][i] * on[1, :, i, None], -1),
+            ]
+        )
+        on[:, :, i + 1] = np.clip(on[:, :, i] + 2 * du * rate, 0.0, ceiling[:, i + 1])
+        rate = np.stack(
+            [
+                np.max(least_back[0][:, j] + least_back[1][j] * back[0, :, j + 1, None], -1),
+                np.min(most_back[0][:, j] + most_back[1][j] * back[1, :, j + 1, None], -1),
+            ]
+        )
+        back[:, :, j] = np.clip(back[:, :, j + 1] - 2 * du * rate, 0.0, ceiling[:, j])
+    fastest, slowest = np.minimum(on[0], back[0]), np.maximum(on[1], back[1])
+    reached = (on[0, :, -1] >= last * (1 - 1e-9)) & (back[0, :, 0] >= first * (1 - 1e-9))
+    fastest[~reached] = 0.0
+    slowest[~reached] = 0.0
+    return fastest, slowest
+
+
+def _duration(x, du):
+    """The time [L] s of laws x = u'^2 [L, N] (u'' constant between the points; inf where one stops)."""
+    speed = np.sqrt(x)
+    with np.errstate(divide="ignore"):
+        return np.sum(2 * du / (speed[:, :-1] + speed[:, 1:]), axis=1)
 
 
 def rest_to_rest(h: float):
@@ -173,7 +297,7 @@ class LayingPlanner:
 
     def __init__(self, robot, limits: MotionLimits = DEFAULT_MOTION):
         self.robot, self.limits = robot, limits
-        self._acceleration = coordinate_limits(limits, robot.joint_velocity(limits.joint_velocity))[1]
+        self._velocity, self._acceleration, _ = coordinate_limits(limits, robot.joint_velocity(limits.joint_velocity))
         core = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT, max_step=MAX_STEP)
         self._solve = jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, None, None)))
         loose = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT * LOOSE, max_step=MAX_STEP)
@@ -249,6 +373,9 @@ class LayingPlanner:
             # The laws' own peaks ignore the spline through the knots, which rounds each jump in u'' (down for
             # one segment, up for two, by up to a quarter): the option kept is the one whose laying needs less.
             laid = [self._laid(out_t, out_q, where, times, geometry, spans, law, sign, M) for spans, law in options]
+            if min(p for _, _, p in laid) > 1.0:  # none within the limits: the laws fitted to this path too
+                more = self._fitted(geometry, times, sign)
+                laid += [self._laid(out_t, out_q, where, times, geometry, spans, law, sign, M) for spans, law in more]
             peaks = [p for _, _, p in laid]
             out_t, out_q, _ = laid[int(np.argmin(peaks))]
         return out_t, out_q
@@ -288,6 +415,44 @@ class LayingPlanner:
                 return tuple(x[0] for x in two_segment_laws(f[:1], f[1:2], f[2:], h0, h1, t)[:3])
 
             options.append((sorted([end, near]), two))
+        return options
+
+    def _fitted(self, geometry, times, sign):
+        """The `fitted_law` starts at a tool-path's first waypoint (sign 1) or, mirrored, its last (sign -1),
+        along the joint path `geometry` with waypoints at times [M]: [(segments from the rest end, law)],
+        within the first segment and, with 5 waypoints or more, over the first two (passing the second
+        waypoint at c times the laying speed, c of PASSING, the one whose larger scale of the two is least)."""
+        M = len(times)
+        h = np.diff(times)
+        end = 0 if sign > 0 else M - 2
+        u = np.linspace(0.0, 1.0, FITTED_GRID)
+
+        def fit(segment, begin=0.0, speed=None):  # along segment (0: the rest end's, 1: the next) of h[index]
+            at = segment + u if sign > 0 else M - 1 - segment - u
+            index = end + int(sign) * segment
+            got = fitted_law(
+                sign * geometry(at, 1), geometry(at, 2), h[index], self._acceleration, self._velocity, begin, speed
+            )
+            return got if got is not None else (None, np.inf)
+
+        options = []
+        law, _ = fit(0)
+        if law is not None:
+            options.append(([end], law))
+        if M >= 5:
+            near = end + int(sign)
+            h0, h1 = h[end], h[near]
+            pairs = [(fit(0, 0.0, c / h0), fit(1, c / h1)) for c in PASSING]
+            (first, a), (second, b) = min(pairs, key=lambda pair: max(pair[0][1], pair[1][1]))
+            if max(a, b) < np.inf:
+
+                def two(t, first=first, second=second, h0=h0):
+                    t = np.asarray(t, np.float64)
+                    one, other = first(t), second(t - h0)
+                    late = t > h0
+                    return tuple(np.where(late, y + (i == 0), x) for i, (x, y) in enumerate(zip(one, other)))
+
+                options.append((sorted([end, near]), two))
         return options
 
     def _laid(self, out_t, out_q, where, times, geometry, spans, law, sign, M):

@@ -13,7 +13,15 @@ from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import load_robot
 from fpjax.planning.motion import DEFAULT_MOTION, AirMotion, Laying, Move, MoveData, assemble
 from fpjax.planning.motion_check import check_motion, plan_motions, samples, transition_times, validate_all
-from fpjax.planning.transitions import Offsetter, carry_pose, crossings, grown_hull, plan_motion, route
+from fpjax.planning.transitions import (
+    Offsetter,
+    TransitionPlanner,
+    carry_pose,
+    crossings,
+    grown_hull,
+    plan_motion,
+    route,
+)
 from fpjax.planning.validate import PartModel, resolve
 from tests.plan_edits import mesh_distance, search_joints, solve_frame, sphere_centers, transforms
 
@@ -1061,3 +1069,41 @@ def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot, tmp
 
     save_plan(dataclasses.replace(plan, motion=dataclasses.replace(plan.motion, limits=limits)), tmp_path / "p.json")
     assert load_plan(tmp_path / "p.json").motion.limits == limits
+
+
+def self_gap_along(robot, base_z, pose, knots, count=200) -> float:
+    """m: the least clearance of the robot's self pairs along the straight moves through `knots` from
+    `pose` [9], each sampled `count` times (sphere centres from forward kinematics, pair distances by hand)."""
+    pairs, radii, least, a = robot.spheres.self_pairs, robot.spheres.radii, np.inf, pose
+    for _, b in knots:
+        for f in np.linspace(0.0, 1.0, count):
+            c = a + f * (b - a)
+            centers = sphere_centers(robot, c[:3], base_z, c[3:])
+            gap = np.linalg.norm(centers[pairs[:, 0]] - centers[pairs[:, 1]], axis=1) - radii[pairs].sum(axis=1)
+            least = min(least, float(gap.min()))
+        a = b
+    return least
+
+
+def test_a_way_off_a_tool_path_that_folds_the_arm_through_itself_is_not_taken(ur_patch_plan):
+    # The UR-like arm at AIR 0's last waypoint of L1-P02: the first way off the tool-path (retract 5 cm and
+    # rise 25 cm along the normal, then fold), clear of the part, passes the arm's spheres 4 cm into one
+    # another (measured here from the spheres' centres). `leave` takes another, whose spheres keep apart.
+    from fpjax.planning.motion import air_visits
+
+    part, _, _, _, plan = ur_patch_plan
+    model = PartModel.of(part)
+    planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface)
+    waypoint_of, _ = resolve(plan, part)
+    k = list(part.instance.ids).index("L1-P02")
+    (pose,) = [p[-1] for j, _, p in air_visits(plan.times, plan.bases, plan.joints, waypoint_of, 2)[0] if j == k]
+    normal = part.instance.path_normals[k][-1]
+    up = planner.offset(pose[3:], pose[2], DEFAULT_MOTION.stand_off * normal)
+    high = planner.offset(up, pose[2], DEFAULT_MOTION.lift * normal)
+    first = [
+        (kind, np.concatenate([pose[:3], q])) for kind, q in (("retract", up), ("lift", high), ("lift", planner.carry))
+    ]
+    base_z = float(plan.base_z[0])
+    assert self_gap_along(plan.robot, base_z, pose, first) < -0.03
+    taken = planner.leave(pose, normal, 0)
+    assert self_gap_along(plan.robot, base_z, pose, taken) >= 0.0

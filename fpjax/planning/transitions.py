@@ -80,7 +80,7 @@ ROUTE_SIDES = 8  # a base drives round the footprint's circumscribed octagon: it
 LIFTS = (1.0, 2.0, 3.0)  # times MotionLimits.lift: the rises tried after a tool-path, the least first
 STAND_OFFS = (1.0, 2.0, 3.0)  # times MotionLimits.stand_off: the retreats along the normal tried, likewise
 CLEARANCE = 0.01  # m: a way of leaving a tool-path is kept when its moves keep this far from the part
-SAMPLE_TURN = 0.01  # rad: no joint turns more between two of `_part_gap`'s samples
+SAMPLE_TURN = 0.01  # rad: no joint turns more between two of `_gaps`' samples
 CARRY_STEP_DEG = 5.0  # the grid over joints 2 and 3 that `carry_pose` searches
 CARRY_CLEARANCE = 0.01  # m: the carry pose's least self-clearance
 
@@ -214,9 +214,10 @@ class TransitionPlanner:
     def leave(self, pose, normal, air: int = 0) -> list[tuple[str, np.ndarray]]:
         """The knots (kind of the move that reaches it, pose [9]) from a last waypoint's pose [9] of AIR `air`
         to the carry pose at its base: retract `stand_off` along the normal [3], rise `lift` further along it,
-        fold. Where those moves come within CLEARANCE of the part: the rise twice and three times as far, then
-        straight up, and then all again from twice and three times the stand-off (the first clear one; else
-        the clearest)."""
+        fold. Where those moves come within CLEARANCE of the part or the arm's spheres overlap: the rise twice
+        and three times as far, then straight up, and then all again from twice and three times the
+        stand-off (the first clear one; else the one whose least clearance, from the part or of the arm from
+        itself, is greatest)."""
         q, yaw = pose[3:], pose[2]
         tried, up_z, normal = [], np.array([0.0, 0.0, 1.0]), np.asarray(normal)
         for retreat in STAND_OFFS:
@@ -231,29 +232,31 @@ class TransitionPlanner:
                 knots.append(("lift", np.concatenate([pose[:3], self.carry])))
                 if self.surface is None:
                     return knots
-                gap = self._part_gap(pose, knots, air)
-                if gap >= CLEARANCE:
+                part, arm = self._gaps(pose, knots, air)
+                if part >= CLEARANCE and arm >= 0.0:
                     return knots
-                tried.append((gap, knots))
+                tried.append((min(part, arm), knots))
         if not tried:
             return [("lift", np.concatenate([pose[:3], self.carry]))]
         return max(tried, key=lambda t: t[0])[1]
 
-    def _part_gap(self, pose, knots, air: int) -> float:
-        """m: the least clearance from the part of the spheres that must keep off it (not the base's; not the
-        roller's during the retract) along the straight moves through `knots` from `pose`, sampled so that
-        no joint turns more than SAMPLE_TURN between two samples."""
+    def _gaps(self, pose, knots, air: int) -> tuple[float, float]:
+        """m: along the straight moves through `knots` from `pose`, sampled so that no joint turns more than
+        SAMPLE_TURN between two samples, the least clearance from the part of the spheres that must keep off
+        it (not the base's; not the roller's during the retract), and the arm's least self-clearance."""
         names = np.array(self.robot.spheres.link_names)
-        radii, gaps, a = self.robot.spheres.radii, [], pose
+        radii, part, arm, a = self.robot.spheres.radii, [], [np.inf], pose
         for kind, b in knots:
             count = int(np.ceil(np.max(np.abs(b[3:] - a[3:])) / SAMPLE_TURN)) + 1
             c = a + np.linspace(0.0, 1.0, count + 1)[:, None] * (b - a)
             tf = numpy_transforms(self.robot.chain, c[:, 3:], c[:, :3], np.full(len(c), self.base_z[air]))
             centers = sphere_centers(self.robot, tf)
             held = (names != "base_top") & ((names != "roller") | (kind not in ON_PART))
-            gaps.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
+            part.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
+            if len(self.robot.spheres.self_pairs):
+                arm.append(float(np.asarray(self_clearances(self.robot.spheres, centers)).min()))
             a = b
-        return float(min(gaps))
+        return float(min(part)), float(min(arm))
 
     def arrive(self, pose, normal, air: int = 0) -> list[tuple[str, np.ndarray]]:
         """The knots from the carry pose at a first waypoint's base to that pose [9]: `leave` backwards."""

@@ -1073,16 +1073,19 @@ def test_joint_acceleration_limits_may_differ_per_joint(patch_motion, robot, tmp
 
 def self_gap_along(robot, base_z, pose, knots, count=200) -> float:
     """m: the least clearance of the robot's self pairs along the straight moves through `knots` from
-    `pose` [9], each sampled `count` times (sphere centres from forward kinematics, pair distances by hand)."""
-    pairs, radii, least, a = robot.spheres.self_pairs, robot.spheres.radii, np.inf, pose
-    for _, b in knots:
-        for f in np.linspace(0.0, 1.0, count):
-            c = a + f * (b - a)
-            centers = sphere_centers(robot, c[:3], base_z, c[3:])
-            gap = np.linalg.norm(centers[pairs[:, 0]] - centers[pairs[:, 1]], axis=1) - radii[pairs].sum(axis=1)
-            least = min(least, float(gap.min()))
-        a = b
-    return least
+    `pose` [9] (one base pose), each sampled `count` times (sphere centres from forward kinematics, pair
+    distances by hand)."""
+    from fpjax.kinematics.transforms import planar_pose
+
+    ends = np.array([pose] + [b for _, b in knots])
+    f = np.linspace(0.0, 1.0, count)[None, :, None]
+    q = (ends[:-1, None] + f * (ends[1:, None] - ends[:-1, None])).reshape(-1, 9)[:, 3:]
+    root = np.array(planar_pose(pose[0], pose[1], pose[2], base_z))
+    t = np.asarray(link_transforms(robot.chain, q, root))[:, robot.spheres.link]  # [K, S, 4, 4]
+    centers = np.einsum("ksij,sj->ksi", t[..., :3, :3], robot.spheres.centers) + t[..., :3, 3]
+    pairs, radii = robot.spheres.self_pairs, robot.spheres.radii
+    gap = np.linalg.norm(centers[:, pairs[:, 0]] - centers[:, pairs[:, 1]], axis=-1) - radii[pairs].sum(axis=1)
+    return float(gap.min())
 
 
 def test_a_way_off_a_tool_path_that_folds_the_arm_through_itself_is_not_taken(ur_patch_plan):

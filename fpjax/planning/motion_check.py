@@ -26,6 +26,7 @@ from fpjax.planning.validate import (
     CONSTRAINTS,
     PartModel,
     _box_polygons,
+    least_self_clearance,
     link_transforms,
     polygon_clearances,
     resolve,
@@ -176,10 +177,9 @@ def check_motion(
         )
         take("yaw_rate", np.abs(v[..., 2]) / limits.yaw_rate, 1 + RATIO_TOLERANCE, "max", t)
         take("yaw_acceleration", np.abs(a[..., 2]) / limits.yaw_acceleration, 1 + RATIO_TOLERANCE, "max", t)
-        pairs = sp.self_pairs
-        if len(pairs):
-            gap = np.linalg.norm(centers[..., pairs[:, 0], :] - centers[..., pairs[:, 1], :], axis=-1)
-            take("self_clearance", np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], -1), 0.0, "min", t)
+        own = least_self_clearance(robot, centers)
+        if own is not None:
+            take("self_clearance", own, 0.0, "min", t)
         # The part: every sphere but the base's; the roller's only where it neither lays, retracts nor approaches.
         on_part = np.isin(kind, [KINDS.index(k) for k in ON_PART])  # [K, n]
         held = not_base[None, None, :] & ~(roller[None, None, :] & on_part[..., None])  # [K, n, S]

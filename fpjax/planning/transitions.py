@@ -39,8 +39,8 @@ from fpjax.planning.motion import (
     move_data,
     unwrapped,
 )
+from fpjax.planning.validate import least_self_clearance, sphere_centers
 from fpjax.planning.validate import link_transforms as numpy_transforms
-from fpjax.planning.validate import sphere_centers
 
 ORIENTATION_WEIGHTS = (0.3, 0.0)  # m: a rotation-matrix error's weight against a position error in the IK
 # residual: the orientation held first, then let go (near a joint limit the roller tilts as it leaves; the
@@ -253,8 +253,9 @@ class TransitionPlanner:
             centers = sphere_centers(self.robot, tf)
             held = (names != "base_top") & ((names != "roller") | (kind not in ON_PART))
             part.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
-            if len(self.robot.spheres.self_pairs):
-                arm.append(float(np.asarray(self_clearances(self.robot.spheres, centers)).min()))
+            own = least_self_clearance(self.robot, centers)
+            if own is not None:
+                arm.append(float(own.min()))
             a = b
         return float(min(part)), float(min(arm))
 

@@ -153,6 +153,16 @@ def sphere_centers(robot: Robot, transforms: np.ndarray) -> np.ndarray:
     return np.einsum("...sij,sj->...si", t_s[..., :3, :3], robot.spheres.centers) + t_s[..., :3, 3]
 
 
+def least_self_clearance(robot: Robot, centers: np.ndarray) -> np.ndarray | None:
+    """[...]: the least clearance of the robot's self pairs (numpy) at sphere centres [..., S, 3]; None for
+    a robot without self pairs."""
+    pairs, radii = robot.spheres.self_pairs, robot.spheres.radii
+    if not len(pairs):
+        return None
+    gap = np.linalg.norm(centers[..., pairs[:, 0], :] - centers[..., pairs[:, 1], :], axis=-1)
+    return np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], axis=-1)
+
+
 def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """[...]: distance from 2-D points p to segments a-b (broadcast [..., 2])."""
     ab = b - a
@@ -225,10 +235,9 @@ def validate(
     # Every clearance-like value per step and AIR ([T, n], at least 0), vectorised over the whole plan.
     values: dict[str, np.ndarray] = {}
     values["joint_limit_margin"] = np.min(np.minimum(joints - robot.lower, robot.upper - joints), axis=-1)
-    pairs = sp.self_pairs
-    if len(pairs):
-        gap = np.linalg.norm(centers[..., pairs[:, 0], :] - centers[..., pairs[:, 1], :], axis=-1)
-        values["self_clearance"] = np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], axis=-1)
+    own = least_self_clearance(robot, centers)
+    if own is not None:
+        values["self_clearance"] = own
     part = model.surface.clearances(centers[:, :, on_part].reshape(-1, 3), np.tile(radii[on_part], T * n))
     values["part_clearance"] = part.reshape(T, n, -1).min(axis=-1)
     if len(model.obstacles):

@@ -248,11 +248,10 @@ def test_the_start_law_is_chosen_for_the_least_joint_acceleration():
 
 
 def fd_law(law, h, n=40001):
-    """(s [n], u, u', u'') of a law over [0, h], u' and u'' also by central differences of u (the law's own
-    u'' is piecewise constant: compared where it is smooth, away from its jumps)."""
+    """(s [n], u, u', u'') of a law over [0, h], and u' by central differences of u."""
     s = np.linspace(0.0, h, n)
     u, du, ddu = law(s)
-    return s, u, du, ddu, np.gradient(u, s), np.gradient(np.gradient(u, s), s)
+    return s, u, du, ddu, np.gradient(u, s)
 
 
 def test_a_fitted_start_on_a_straight_joint_path_is_the_least_peak_law():
@@ -267,13 +266,13 @@ def test_a_fitted_start_on_a_straight_joint_path_is_the_least_peak_law():
     d1[:, 1] = k
     law, scale = fitted_law(d1, d2, h, limit, np.full(6, 10.0))
     assert scale == pytest.approx(k * (1 + np.sqrt(2)) / (2 * h * h), rel=3e-3)
-    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    s, u, du, ddu, fd1 = fd_law(law, h)
     assert u[0] == 0 and du[0] == 0 and u[-1] == pytest.approx(1.0, abs=1e-12) and du[-1] == pytest.approx(1 / h)
     np.testing.assert_allclose(fd1[1:-1], du[1:-1], atol=1e-4)
     assert np.abs(k * ddu).max() <= scale * 2.0 * (1 + 1e-9)
     slow = 1.5 / h  # u' of the cruise: below start_law's peak (1 + 1 / sqrt 2) / h
     law, capped = fitted_law(d1, d2, h, limit, np.full(6, k * slow))
-    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    s, u, du, ddu, fd1 = fd_law(law, h)
     assert k * du.max() <= k * slow * (1 + 1e-9) and u[-1] == pytest.approx(1.0, abs=1e-12)
     # Hand-worked: up to the cruise at a, along it, down to 1 / h at a, covering the segment in h.
     a = (slow**2 - slow / h + 1 / (2 * h * h)) / (slow * h - 1)
@@ -291,7 +290,7 @@ def test_a_fitted_law_between_two_speeds_on_a_straight_path_accelerates_evenly()
     d1[:, 0] = 0.6
     law, scale = fitted_law(d1, d2, h, np.full(6, 2.0), np.full(6, 10.0), 0.5 / h, 1.5 / h)
     assert scale == pytest.approx(0.6 / (2 * h * h), rel=3e-3)
-    s, u, du, ddu, fd1, fd2 = fd_law(law, h)
+    s, u, du, ddu, fd1 = fd_law(law, h)
     np.testing.assert_allclose(u, 0.5 * s / h + s * s / (2 * h * h), atol=2e-3)
     assert du[0] == pytest.approx(0.5 / h) and du[-1] == pytest.approx(1.5 / h) and u[-1] == pytest.approx(1.0)
 

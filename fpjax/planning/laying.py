@@ -165,20 +165,21 @@ def _extremes(d1, d2, du, scales, acceleration, velocity, first, last):
     ceiling = np.minimum(np.minimum(cross, flat), fast)  # [L, N]
     L, N = ceiling.shape
 
-    def lines(bound, other, here, there, step):
+    def lines(bound, other, here, there, step, unbounded):
         # A step's bound on u'' as lines in the x it starts from, a + b x: at its own point (`here`), and at
         # the point it goes to (`there`), where x moves on by step * 2 u'' du; dividing by p = 1 - step 2 du
-        # slope there flips the bound (the other one's line) where p < 0.
+        # slope there flips the bound (the other one's line) where p < 0; `unbounded` where p = 0.
         with np.errstate(invalid="ignore", divide="ignore"):
             p = 1.0 - step * 2 * du * slope[there]
             far = np.where(p > 0, bound[:, there], np.where(p < 0, other[:, there], np.nan)) / p
             a = np.concatenate([bound[:, here], far], -1)
             b = np.concatenate([slope[here], np.where(p != 0, slope[there] / p, 0.0)], -1)
-        return np.nan_to_num(a, nan=np.inf if bound is high else -np.inf), b
+        return np.nan_to_num(a, nan=unbounded), b
 
     ahead, behind = slice(0, N - 1), slice(1, N)
-    most_on, least_on = lines(high, low, ahead, behind, 1.0), lines(low, high, ahead, behind, 1.0)
-    least_back, most_back = lines(low, high, behind, ahead, -1.0), lines(high, low, behind, ahead, -1.0)
+    most_on, least_on = lines(high, low, ahead, behind, 1.0, np.inf), lines(low, high, ahead, behind, 1.0, -np.inf)
+    least_back = lines(low, high, behind, ahead, -1.0, -np.inf)
+    most_back = lines(high, low, behind, ahead, -1.0, np.inf)
     on = np.zeros((2, L, N))  # from first: the fastest, the slowest
     back = np.zeros((2, L, N))  # back from last: likewise
     on[:, :, 0] = np.minimum(first, ceiling[:, 0])

@@ -228,7 +228,7 @@ def cmd_plan(args) -> int:
     )
     result, plan, report, sec = got.result, got.plan, got.plan.report, got.seconds
     save_plan(plan, args.output)  # no timings in the file: the same seed writes the same file
-    rounds = f" over {got.rounds} rounds (waits added, below)" if got.rounds > 1 else ""
+    rounds = f" over {got.rounds} rounds (below)" if got.rounds > 1 else ""
     last = "the last round's " if got.rounds > 1 else ""
     print(
         f"{part.instance.name}: solution #{k}, {len(alloc['airs'])} AIRs, {part.instance.n_paths} tool-paths, "
@@ -246,6 +246,11 @@ def cmd_plan(args) -> int:
             f"{sum(plan.waits.values()):.1f} s in all (the longest {plan.waits[longest]:.2f} s, before {longest}); "
             f"makespan {plan.times[-1]:.1f} s"
             + (f" (the allocation's {scheduled:.1f} s)" if scheduled is not None else "")
+        )
+    if got.timed:
+        print(
+            f"re-placed: {len(got.timed)} tool-paths whose laying was too fast for the joints, placed again "
+            f"with the laying timed at each candidate base: {', '.join(got.timed)}"
         )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")

@@ -63,14 +63,16 @@ def patch_plan(dome_part):
 @pytest.fixture(scope="session")
 def ur_patch_plan(dome_part):
     """The same patch and AIRs as `patch_plan` with the UR-like arm of tests/robots (an offset wrist: every
-    seed and reach test numerical, tool-paths checked by `solve_path`). Returns (part, planner, airs,
-    result, plan)."""
+    seed and reach test numerical, tool-paths checked by `solve_path`), planned as `fpjax plan` plans it:
+    the steps, the motion, the report (stage2.plan_solution). Returns (part, planner, airs, the last
+    round's steps, plan)."""
     from pathlib import Path
 
     from fpjax.config import identical_airs
     from fpjax.kinematics.robots import load_robot
     from fpjax.parts import Part
-    from fpjax.planning.planner import Planner, plan_data
+    from fpjax.planning.planner import Planner
+    from fpjax.planning.stage2 import plan_solution
     from tests.instances import PATCH_SEQUENCES, patch_instance
 
     inst = patch_instance(dome_part)
@@ -78,8 +80,8 @@ def ur_patch_plan(dome_part):
     planner = Planner(inst, part.mesh, load_robot(str(Path(__file__).parent / "robots" / "ur-like.urdf")))
     first, second = identical_airs(2, transition_time=19.72)
     airs = (first, dataclasses.replace(second, transition_time=20.12))
-    result = planner.plan(airs, PATCH_SEQUENCES)
-    return part, planner, airs, result, plan_data(result, planner, airs, "dome-patch", None, "ur.alloc.json#0")
+    got = plan_solution(planner, part, airs, PATCH_SEQUENCES, ("dome-patch", None, "ur.alloc.json#0"))
+    return part, planner, airs, got.result, got.plan
 
 
 FIXED_BASES = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]

@@ -178,16 +178,45 @@ def test_pruned_branches_lay_the_roller_and_are_distinct(arm):
     assert len(first) >= 2 and gaps[~np.eye(len(first), dtype=bool)].min() > 1e-4, name
 
 
+@pytest.mark.parametrize("name", ["fpjax-6dof", *ARMS])
+def test_the_wrist_side_is_the_sine_of_joint_5(name):
+    # validate.wrist_side, (a4 x a6) . a5 of the wrist joints' world axes: on these three arms (axes 4 and 6
+    # parallel where q5 = 0, axis 5 across both) it is sin q5, whatever the base pose and the other joints.
+    from fpjax.planning.validate import wrist_side
+
+    robot = load_robot(name if name == "fpjax-6dof" else str(ROBOTS / f"{name}.urdf"))
+    q = random_joints(robot.chain, 64, seed=5)
+    bases = np.random.default_rng(6).uniform([-2.0, -2.0, -np.pi], [2.0, 2.0, np.pi], (64, 3))
+    np.testing.assert_allclose(wrist_side(robot.chain, q, bases, 0.3), np.sin(q[:, 4]), atol=1e-12)
+
+
 @pytest.mark.xdist_group("patch_plan")  # the UR-like patch plan (conftest.py) is shared with test_planner.py
 def test_the_patch_is_planned_completely_with_an_offset_wrist(ur_patch_plan):
-    # The UR-like arm, every seed and reach test numerical: the whole patch, every constraint holding.
-    from fpjax.planning.validate import validate_plan
+    # The UR-like arm, every seed and reach test numerical: the whole patch and the motion between its
+    # tool-paths, every constraint holding. Each tool-path is laid on one side of the wrist's singularity
+    # (a UR's wrist flips there) with a clear way onto it and off it, as the planner asks of a placement.
+    from fpjax.planning.motion import DEFAULT_MOTION, air_visits
+    from fpjax.planning.planner import layable
+    from fpjax.planning.transitions import TransitionPlanner
+    from fpjax.planning.validate import PartModel, resolve
 
-    part, _, _, result, plan = ur_patch_plan
+    part, planner, _, result, plan = ur_patch_plan
     assert result.failures == []
-    report = validate_plan(plan, part)
+    report = plan.report
     assert report["feasible"], report["violations"][:5]
-    assert report["worst"]["position_error"] <= 1e-4
+    assert report["motion"]["feasible"] and report["worst"]["position_error"] <= 1e-4
+    model = PartModel.of(part)
+    ways = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, DEFAULT_MOTION)
+    waypoint_of, _ = resolve(plan, part)
+    normals, laid = part.instance.path_normals, 0
+    for i, visits in enumerate(air_visits(plan.times, plan.bases, plan.joints, waypoint_of, 2)):
+        for k, _, poses in visits:
+            xs = np.concatenate([poses, np.zeros((len(poses), 1))], axis=1)
+            cap = planner.config.check.max_step * planner.config.limits.joint_cap
+            assert layable(xs, plan.robot.chain, plan.base_z[i], cap), part.instance.ids[k]
+            assert ways.way_off(poses[0], normals[k][0], i)[1] and ways.way_off(poses[-1], normals[k][-1], i)[1]
+            laid += 1
+    assert laid == part.instance.n_paths
 
 
 @pytest.mark.xdist_group("patch_plan")

@@ -235,3 +235,56 @@ def test_nearest_bases_are_checked_first_and_the_rest_only_when_none_lays_the_to
     _nearest_first(fake_check({}), bases, np.zeros(3), first=4)
     _nearest_first(fake_check({}), bases, np.zeros(3), first=16)
     assert calls == [6, 10, 16]
+
+
+def test_a_plan_that_fails_the_accept_test_gives_way_to_one_that_passes(ring):
+    # BasePlacer.place with an accept test (the planner's: joints that can lay it, a clear way onto and off
+    # it): the plan it would take fails it, so another base is taken, one that passes; when none passes, the
+    # first plan found is taken as without the test, marked "unaccepted".
+    from fpjax.planning.base import BasePlacer
+
+    _, planner, bases, _, _ = ring
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    base_z, others = float(planner.robot.base_size[2]), others_far(planner)
+    placer = BasePlacer(planner.solver, 0, planner.checker)
+    start, q = bases[0], np.zeros(6)
+    first = placer.place(start, q, base_z, True, others, w, nm, d)
+    assert first.found and first.how != "unaccepted"
+    tested = []
+
+    def elsewhere(xs):
+        tested.append(xs[0, :3].copy())
+        return float(np.linalg.norm(xs[0, :2] - first.x[:2])) > 0.05
+
+    other = placer.place(start, q, base_z, True, others, w, nm, d, elsewhere)
+    assert other.found and other.how not in ("unaccepted", None)
+    assert np.linalg.norm(other.x[:2] - first.x[:2]) > 0.05 and elsewhere(np.asarray(other.path.x))
+    np.testing.assert_allclose(tested[0], first.x[:3], atol=1e-12)  # the plan taken without the test, tried first
+    # A fixed base where the first plan stands (its only candidate: that base, then the serial search there).
+    fixed = placer.place(first.x[:3], q, base_z, False, others, w, nm, d)
+    none = placer.place(first.x[:3], q, base_z, False, others, w, nm, d, lambda xs: False)
+    assert fixed.how == "previous" and none.how == "unaccepted" and none.found
+    np.testing.assert_array_equal(none.x, fixed.x)
+    np.testing.assert_array_equal(np.asarray(none.path.x), np.asarray(fixed.path.x))
+
+
+def test_a_tool_paths_plan_is_layable_only_in_small_steps_on_one_side_of_the_wrist():
+    # planner.layable, the accept test's own part: hand-made chains of the built-in arm (wrist side sin q5).
+    from fpjax.kinematics.robots import load_robot
+    from fpjax.planning.planner import layable
+
+    chain = load_robot("fpjax-6dof").chain
+    xs = np.zeros((3, 10))
+    xs[:, 0] = 1.0
+    xs[:, 3:9] = [0.1, -0.5, 1.0, 0.2, 0.3, 0.0]
+    assert layable(xs, chain, 0.3, 0.6)
+    bent = xs.copy()
+    bent[:, 7] = [0.3, 0.1, 0.05]  # q5 nearer the singularity, not through it
+    assert layable(bent, chain, 0.3, 0.6)
+    bent[2, 7] = -0.05  # through it
+    assert not layable(bent, chain, 0.3, 0.6)
+    bent[:, 7] = 0.0  # on it
+    assert not layable(bent, chain, 0.3, 0.6)
+    jump = xs.copy()
+    jump[2, 3] += 0.61  # joint 1 turns more than the cap between two waypoints
+    assert not layable(jump, chain, 0.3, 0.6) and layable(jump, chain, 0.3, 0.62)

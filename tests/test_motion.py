@@ -1087,25 +1087,102 @@ def self_gap_along(robot, base_z, pose, knots, count=200) -> float:
     return float(gap.min())
 
 
-def test_a_way_off_a_tool_path_that_folds_the_arm_through_itself_is_not_taken(ur_patch_plan):
-    # The UR-like arm at AIR 0's last waypoint of L1-P02: the first way off the tool-path (retract 5 cm and
-    # rise 25 cm along the normal, then fold), clear of the part, passes the arm's spheres 4 cm into one
-    # another (measured here from the spheres' centres). `leave` takes another, whose spheres keep apart.
-    from fpjax.planning.motion import air_visits
+# The UR-like arm on the dome patch's L1-P02 (AIR 0) as the planner once placed it, before it asked for a
+# way off: its first and its last waypoint's poses [x, y, yaw, q1..q6] (base_z 0.3 m).
+UR_L1_P02_FIRST = np.array([0.9833895263694562, 0.21129203705202657, 2.8839182750959402, -2.4558735090208628,
+                            -1.2001980530237677, 1.458057097097534, -1.2241993158281792, 1.4494415746154679,
+                            -1.3972909791567092])  # fmt: skip
+UR_L1_P02_LAST = np.array([0.9833895263694562, 0.21129203705202657, 2.8839182750959402, -2.3481568925107186,
+                           -1.352103246189559, 2.0699809357154226, -1.8093172457574997, 1.4195805481794133,
+                           -1.2887163400905777])  # fmt: skip
 
-    part, _, _, _, plan = ur_patch_plan
+
+def ur_patch_ways(dome_part):
+    """(the patch's Part, its PartModel, a TransitionPlanner of the UR-like arm on it, the arm, L1-P02's
+    index); base_z 0.3 m."""
+    from pathlib import Path
+
+    from fpjax.parts import Part
+    from tests.instances import patch_instance
+
+    part = Part(patch_instance(dome_part), dome_part[1], None)
+    robot = load_robot(str(Path(__file__).parent / "robots" / "ur-like.urdf"))
     model = PartModel.of(part)
-    planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface)
-    waypoint_of, _ = resolve(plan, part)
-    k = list(part.instance.ids).index("L1-P02")
-    (pose,) = [p[-1] for j, _, p in air_visits(plan.times, plan.bases, plan.joints, waypoint_of, 2)[0] if j == k]
-    normal = part.instance.path_normals[k][-1]
+    ways = TransitionPlanner(robot, np.array([0.3, 0.3]), model.hull, model.surface)
+    return part, model, ways, robot, list(part.instance.ids).index("L1-P02")
+
+
+def test_a_way_off_a_tool_path_that_folds_the_arm_through_itself_is_not_taken(dome_part):
+    # The UR-like arm at L1-P02's last waypoint: the first way off the tool-path (retract 5 cm and rise 25 cm
+    # along the normal, then fold), clear of the part, passes the arm's spheres 4 cm into one another
+    # (measured here from the spheres' centres). `leave` takes another, whose spheres keep apart.
+    part, _, planner, robot, k = ur_patch_ways(dome_part)
+    pose, normal = UR_L1_P02_LAST, part.instance.path_normals[k][-1]
     up = planner.offset(pose[3:], pose[2], DEFAULT_MOTION.stand_off * normal)
     high = planner.offset(up, pose[2], DEFAULT_MOTION.lift * normal)
     first = [
         (kind, np.concatenate([pose[:3], q])) for kind, q in (("retract", up), ("lift", high), ("lift", planner.carry))
     ]
-    base_z = float(plan.base_z[0])
-    assert self_gap_along(plan.robot, base_z, pose, first) < -0.03
-    taken = planner.leave(pose, normal, 0)
-    assert self_gap_along(plan.robot, base_z, pose, taken) >= 0.0
+    assert self_gap_along(robot, 0.3, pose, first) < -0.03
+    taken, _ = planner.way_off(pose, normal, 0)
+    assert self_gap_along(robot, 0.3, pose, taken) >= 0.0
+    assert all(a == b and np.array_equal(p, q) for (a, p), (b, q) in zip(planner.leave(pose, normal, 0), taken))
+
+
+def test_a_pose_with_no_clear_way_off_says_so(dome_part):
+    # At L1-P02's first waypoint every way off (each stand-off, or the fold from where it lays) passes the
+    # arm through the dome: way_off says so (the planner then places the tool-path elsewhere). The way it
+    # returns, sampled: its deepest arm sphere (not the roller's, not the base's) by the surface model, then
+    # measured by the exact point-to-triangle distance, more than 3 cm into the part.
+    part, model, planner, robot, k = ur_patch_ways(dome_part)
+    pose, normal = UR_L1_P02_FIRST, part.instance.path_normals[k][0]
+    knots, clear = planner.way_off(pose, normal, 0)
+    assert not clear
+    ends = np.array([pose] + [b for _, b in knots])
+    f = np.linspace(0.0, 1.0, 30)[None, :, None]
+    poses = (ends[:-1, None] + f * (ends[1:, None] - ends[:-1, None])).reshape(-1, 9)
+    names = np.array(robot.spheres.link_names)
+    arm = (names != "base_top") & (names != "roller")
+    centers = np.array([sphere_centers(robot, p[:3], 0.3, p[3:])[arm] for p in poses])  # [K, S', 3]
+    radii = robot.spheres.radii[arm]
+    deepest = np.unravel_index(
+        np.argmin(model.surface.clearances(centers.reshape(-1, 3), np.tile(radii, len(poses)))), centers.shape[:2]
+    )
+    assert mesh_distance(centers[deepest], model.surface.triangles) - radii[deepest[1]] < -0.03
+
+
+def test_a_layings_peaks_are_the_ones_the_motion_check_finds(patch_motion, robot):
+    # LayingPlanner.peaks, one tool-path laid alone (what the planner asks of a placement in Exits.timed),
+    # against the motion check of the whole plan: with the acceleration limit at the median of the patch's
+    # layings' peaks, the check reports (stage2.fast_layings) every laying whose peak is over 1 and none of
+    # the ones under it (1 % either side: the two sample differently).
+    from fpjax.planning.laying import LayingPlanner
+    from fpjax.planning.motion import air_visits
+    from fpjax.planning.stage2 import fast_layings
+
+    part, model, plan, _ = patch_motion
+    inst = part.instance
+    waypoint_of, _ = resolve(plan, part)
+    visits = [
+        (i, k, t, p)
+        for i, v in enumerate(air_visits(plan.times, plan.bases, plan.joints, waypoint_of, 2))
+        for k, t, p in v
+    ]
+    lay = LayingPlanner(robot, plan.motion.limits)
+    base = {
+        inst.ids[k]: lay.peaks(k, t, p, plan.base_z[i], inst.path_waypoints, inst.path_normals)[1]
+        for i, k, t, p in visits
+    }
+    usual = plan.motion.limits.joint_acceleration
+    assert isinstance(usual, float)  # one limit for every joint: peaks scale with it
+    limits = dataclasses.replace(plan.motion.limits, joint_acceleration=float(np.median(list(base.values()))) * usual)
+    tight = LayingPlanner(robot, limits)
+    peaks = {
+        inst.ids[k]: tight.peaks(k, t, p, plan.base_z[i], inst.path_waypoints, inst.path_normals)[1]
+        for i, k, t, p in visits
+    }
+    slow = dataclasses.replace(plan, motion=plan_motion(plan, part, limits, model))
+    found = fast_layings(validate_all(slow, part, "patch", model)["motion"]["violations"])
+    over = {pid for pid, r in peaks.items() if r > 1.01}
+    under = {pid for pid, r in peaks.items() if r < 0.99}
+    assert over and under and over <= found and not (under & found)

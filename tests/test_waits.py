@@ -62,7 +62,7 @@ def test_short_transitions_get_waits_and_the_replanned_motion_fits_them(tight_pa
     assert plan.times[-1] == pytest.approx(max(finish.values()), abs=1e-9)
     # The command says so: the rounds, how many tool-paths wait and for how long, the new makespan (the
     # allocation file's is 0: a stand-in).
-    assert f"over {got.rounds} rounds (waits added, below) (scene" in printed
+    assert f"over {got.rounds} rounds (below) (scene" in printed
     longest = max(plan.waits, key=plan.waits.get)
     assert (
         f"waits: {len(plan.waits)} tool-paths wait for a transition that did not fit, {sum(plan.waits.values()):.1f} s "

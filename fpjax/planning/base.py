@@ -35,6 +35,9 @@ with the base pinned, against the other AIRs' present poses. A base from which s
 certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1. When no
 candidate plans the whole tool-path, the one that plans the most waypoints from the first is used (the
 other AIRs move on meanwhile; each step re-solves against their poses at that step).
+With an `accept` test (the planner's: a clear way onto the first waypoint and off the last one,
+transitions.TransitionPlanner.way_off), a whole-tool-path plan that fails it does not win: the search
+goes on, and when no candidate passes, the first such plan is used (as without the test).
 """
 
 from __future__ import annotations
@@ -359,12 +362,22 @@ class BasePlacer:
             path = s.solve_path(sol.x, full_lower, full_upper, params, wp, nm, dr)
             violation = np.asarray(path.violation)
             if violation.max() <= FEASIBLE:
-                return path, tried
-            self._keep_partial(path, violation)
+                if self._accepted(path):
+                    return path, tried
+            else:
+                self._keep_partial(path, violation)
             paths_checked += 1
             if paths_checked == self.config.paths_per_base:
                 return None, tried
         return None, tried
+
+    def _accepted(self, path) -> bool:
+        """Whether a whole-tool-path plan passes `place`'s accept test; the first that fails is kept."""
+        if self._accept is None or self._accept(np.asarray(path.x)):
+            return True
+        if self._unaccepted is None:
+            self._unaccepted = path
+        return False
 
     def _keep_partial(self, path, violation):
         """Remember the tool-path plan that lays the most waypoints from the first before one fails."""
@@ -372,11 +385,14 @@ class BasePlacer:
         if lead > self._partial_lead:
             self._partial, self._partial_lead = path, lead
 
-    def place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr) -> Placement:
+    def place(self, base_prev, q_prev, base_z, mobile: bool, others, wp, nm, dr, accept=None) -> Placement:
         """The tool-path with waypoints, normals and laying directions wp, nm, dr [M, 3]. When no candidate
         plans the whole tool-path against the other AIRs' present poses (they will have moved by the later
         waypoints), the one that plans the most waypoints from the first is taken: the steps then solve
-        each later waypoint against the others' poses at its own step, and report it if it fails."""
+        each later waypoint against the others' poses at its own step, and report it if it fails.
+        `accept(x [M, 10]) -> bool`: a test a whole-tool-path plan must also pass to win (the module's
+        docstring); None: every one passes."""
+        self._accept, self._unaccepted = accept, None
         self._partial, self._partial_lead = None, 0
         self._from_previous = None  # the serial attempt from the previous base, once made: (path, tried)
         frames = self.problem.reach_targets(wp, nm, dr)  # the wrist arcs, for every candidate base
@@ -386,6 +402,8 @@ class BasePlacer:
             if placement is not None:
                 return placement
         placement = self._place(base_prev, q_prev, base_z, mobile, others, wp, nm, dr, frames)
+        if not placement.found and self._unaccepted is not None:
+            return self._result(self._unaccepted, placement.x, placement.candidates_tried, "unaccepted")
         if not placement.found and self._partial is not None:
             tried = placement.candidates_tried
             if mobile:
@@ -409,7 +427,7 @@ class BasePlacer:
             return self.checker(inside(bases), q_prev, wp, nm, dr, params, compactions)
 
         got = check(base_prev[None], compactions=3)
-        if complete_chains(got)[0]:
+        if complete_chains(got)[0] and self._accepted(PathSolution(got.x[0], got.violation[0])):
             return self._checked(got, 0, 1, "previous")
         if not self.problem.arm.closed_form:
             # The numerical lanes sample the arm's branches where the closed form has them all: the serial
@@ -434,13 +452,13 @@ class BasePlacer:
         )
         got, checked = _nearest_first(check, inside(bases), base_prev, self.config.nearest_first)
         tried = 1 + checked
-        best = _least_motion(got, base_prev)
+        best = self._least_motion(got, base_prev)
         if best is not None:
             move = got.x[best, 0, :N_BASE] - base_prev
             shorter = np.array([base_prev + f * move for f in self.config.shorter])
             near = check(shorter)
             tried += len(shorter)
-            nearer = _least_motion(near, base_prev)
+            nearer = self._least_motion(near, base_prev)
             if nearer is not None:
                 return self._checked(near, nearer, tried, "candidates")
             return self._checked(got, best, tried, "candidates")
@@ -461,7 +479,7 @@ class BasePlacer:
         for more, compactions in ((np.array(shifted), 1), (np.array(far), 1), (bases, 3)):
             near = check(more, compactions=compactions)
             tried += len(more)
-            i = _least_motion(near, base_prev)
+            i = self._least_motion(near, base_prev)
             if i is not None:
                 return self._checked(near, i, tried, "candidates")
         lower = jnp.asarray([ws[0, 0], ws[1, 0], base_prev[2] - np.pi])
@@ -472,8 +490,15 @@ class BasePlacer:
         population = np.asarray(self.search_bases(key, mean, jnp.asarray(base_prev), lower, upper, args))
         found = check(population)
         tried += len(population)
-        i = _least_motion(found, base_prev)
+        i = self._least_motion(found, base_prev)
         return None if i is None else self._checked(found, i, tried, "search")
+
+    def _least_motion(self, got: PathCheck, base_prev) -> int | None:
+        """`_least_motion`'s order, the first candidate that passes the accept test (None: none does)."""
+        for i in _by_least_motion(got, base_prev):
+            if self._accepted(PathSolution(got.x[i], got.violation[i])):
+                return int(i)
+        return None
 
     def _checked(self, got: PathCheck, i: int, tried: int, how: str) -> Placement:
         path = PathSolution(got.x[i], got.violation[i])
@@ -605,8 +630,13 @@ def _nearest_first(check, bases, base_prev, first: int) -> tuple[PathCheck, int]
 def _least_motion(got: PathCheck, base_prev) -> int | None:
     """Of the complete candidates, the one of least base motion (to 1 mm), then smallest joint change; None
     when none is complete."""
+    order = _by_least_motion(got, base_prev)
+    return int(order[0]) if len(order) else None
+
+
+def _by_least_motion(got: PathCheck, base_prev) -> np.ndarray:
+    """The complete candidates' indices by least base motion (to 1 mm), then smallest joint change."""
     done = complete_chains(got)
-    if not done.any():
-        return None
     motion = np.where(done, np.round(base_motion(got.x[:, 0, :N_BASE], base_prev), 3), np.inf)
-    return int(np.lexsort((np.where(done, got.cost, np.inf), motion))[0])
+    order = np.lexsort((np.where(done, got.cost, np.inf), motion))
+    return order[done[order]]

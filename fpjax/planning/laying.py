@@ -353,6 +353,21 @@ class LayingPlanner:
             out.append((k, t, np.concatenate([knots[:, :3], q], axis=1)))
         return out, worst
 
+    def peaks(self, k: int, times, poses, base_z: float, waypoints, normals) -> tuple[float, float]:
+        """Tool-path k laid through its waypoints' poses [M, 9] at times [M] s (one base pose), as `knots`
+        and motion.Laying lay it: its joints' largest velocity and acceleration, each over its limit (the
+        most of any joint), sampled every quarter of `sample_time`. Above 1: the motion check reports it."""
+        ((_, t, q),), _ = self.knots(
+            [(k, np.asarray(times, np.float64), np.asarray(poses, np.float64))], base_z, waypoints, normals
+        )
+        lay = Laying(k, t, q, self.robot.lower, self.robot.upper)
+        count = int(np.ceil((lay.t1 - lay.t0) / (0.25 * self.limits.sample_time))) + 1
+        _, velocity, acceleration = lay.evaluate(np.linspace(lay.t0, lay.t1, count))
+        return (
+            float(np.max(np.abs(velocity[:, 3:]) / self._velocity)),
+            float(np.max(np.abs(acceleration[:, 3:]) / self._acceleration)),
+        )
+
     def _timed(self, times, where, q):
         """The knots in time, from where they lie (where [K]: segment index + fraction, waypoints at the
         whole numbers) and their joints q [K, 6]: inner segments at constant speed; over the first and the

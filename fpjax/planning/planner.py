@@ -48,11 +48,47 @@ from fpjax.planning.base import (
 )
 from fpjax.planning.candidates import PathChecker
 from fpjax.planning.config import PlannerConfig
+from fpjax.planning.laying import LayingPlanner
+from fpjax.planning.motion_check import RATIO_TOLERANCE
 from fpjax.planning.problem import CLEARANCE_MARGIN, N_BASE, N_JOINTS, StepProblem, jit_with_fields
 from fpjax.planning.scene import Scene, build_scene
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FAR, FEASIBLE, StepSolver, feasible
 from fpjax.planning.timeline import Timeline, build_timeline
+from fpjax.planning.transitions import TransitionPlanner
+from fpjax.planning.validate import wrist_side
+
+
+@dataclass(frozen=True)
+class Exits:
+    """What `Planner.plan` asks of a tool-path's plan for the motion to come, where some candidate base
+    allows (base.BasePlacer.place's accept test): joints that a laying can follow (`layable`), a clear way
+    onto its first waypoint and off its last one (transitions.TransitionPlanner.way_off: where a transition
+    arrives and leaves) and, for the tool-paths in `timed`, a laying within the joints' velocity and
+    acceleration limits (laying.LayingPlanner.peaks; stage2.plan_solution names the ones the motion check
+    found too fast). `ways` and `follower` are the ones that plan the motion afterwards (their results
+    kept for it: transitions.plan_motion)."""
+
+    ways: TransitionPlanner  # on the plan's AIRs' base heights (`base_heights`)
+    follower: LayingPlanner
+    timed: frozenset[str] = frozenset()  # tool-path ids
+
+
+def base_heights(robot: Robot, airs) -> np.ndarray:
+    """[n] m: each AIR's base top height, a fixed base's given one, a mobile base's the robot's."""
+    return np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs], np.float64)
+
+
+def layable(xs: np.ndarray, chain, base_z: float, step_cap: float) -> bool:
+    """Whether a tool-path's plan xs [M, 10] (base pose, joints, compaction per waypoint) moves its joints
+    as a laying may: no joint changes more than step_cap (rad) between consecutive waypoints, and the wrist
+    stays on one side of its singularity (validate.wrist_side never zero, never changing sign: crossing it,
+    joints 4 and 6 spin however slowly the roller moves)."""
+    q = xs[:, N_BASE : N_BASE + N_JOINTS]
+    if len(q) > 1 and np.abs(np.diff(q, axis=0)).max() > step_cap:
+        return False
+    side = wrist_side(chain, q, xs[:, :N_BASE], base_z)
+    return bool(np.all(side > 0) or np.all(side < 0))
 
 
 @dataclass
@@ -225,10 +261,12 @@ class Planner:
         progress=None,
         max_steps: int | None = None,
         waits: dict[str, float] | None = None,
+        exits: Exits | None = None,
     ) -> PlanResult:
         """Every step (or the first `max_steps`) of `sequences` (per AIR, tool-path ids in order); `waits`
         {tool-path id: s}: time added before those tool-paths' starts (the schedule shifted so, timeline.py);
-        `progress(tool-paths finished)` is called after each step."""
+        `progress(tool-paths finished)` is called after each step. `exits`: what a tool-path's plan must
+        allow of the motion to come (`Exits`); None: nothing is asked."""
         t0 = time.perf_counter()
         inst, robot, s = self.instance, self.robot, self.solver
         placement = self.config.placement
@@ -237,7 +275,7 @@ class Planner:
         waits = dict(waits or {})
         tl = build_timeline(inst, airs, sequences, {inst.index[pid]: w for pid, w in waits.items()})
         n = len(airs)
-        base_z = np.array([a.position[2] if not a.mobile else robot.base_size[2] for a in airs])
+        base_z = base_heights(robot, airs)
         x = np.zeros((n, N_BASE + N_JOINTS + 1))
         centers = np.full((n, robot.spheres.radii.shape[0], 3), 1e3)  # absent AIRs are far away
         path_plan: dict[int, np.ndarray] = {}  # air -> [M, 10] planned solutions of its present tool-path
@@ -245,6 +283,33 @@ class Planner:
         failures = []
         placed_by: dict[str, int] = {}
         steps_of, latest = visit_steps(tl, n)
+        if exits is not None and not np.array_equal(exits.ways.base_z, base_z):
+            raise ValueError(f"Exits' base heights {exits.ways.base_z} are not the AIRs' {base_z}")
+        times_of: dict[int, list[float]] = {}  # tool-path -> its waypoints' step times, s
+        for t, visits in zip(tl.times, tl.visits):
+            for v in visits:
+                times_of.setdefault(v.path, []).append(float(t))
+        step_cap = self.config.check.max_step * self.config.limits.joint_cap
+
+        def accept(i, k):
+            if exits is None:
+                return None
+            ways = exits.ways
+            normals = inst.path_normals[k]
+
+            def executable(xs):  # [M, 10]: laid as a chain may, with a clear way onto it and off it
+                if not layable(xs, robot.chain, base_z[i], step_cap):
+                    return False
+                if not all(ways.way_off(xs[j, : N_BASE + N_JOINTS], normals[j], i)[1] for j in (0, -1)):
+                    return False
+                if inst.ids[k] not in exits.timed:
+                    return True
+                peaks = exits.follower.peaks(
+                    k, times_of[k], xs[:, : N_BASE + N_JOINTS], base_z[i], inst.path_waypoints, inst.path_normals
+                )
+                return max(peaks) <= 1.0 + RATIO_TOLERANCE
+
+            return executable
 
         def others(i):
             return np.concatenate([centers[j] for j in range(n) if j != i], axis=0) if n > 1 else None
@@ -255,7 +320,7 @@ class Planner:
 
         def place(i, k, base_prev, q_prev):
             w, nm, d = self.path_arrays(k)
-            got = placer.place(base_prev, q_prev, base_z[i], airs[i].mobile, others(i), w, nm, d)
+            got = placer.place(base_prev, q_prev, base_z[i], airs[i].mobile, others(i), w, nm, d, accept(i, k))
             placed_by[got.how] = placed_by.get(got.how, 0) + 1
             if got.path is not None:
                 path_plan[i] = np.asarray(got.path.x)

@@ -7,17 +7,24 @@ A transition whose moves need more time than Stage 1's schedule gives it (the mo
 steps are planned again. A re-planned step may solve other poses, so this repeats until every transition
 fits, at most `WAIT_ROUNDS` times; what still does not fit is reported as before, and so are the short
 transitions of a plan with unreached waypoints (not feasible in any case: it is not planned again).
+
+Every round places each tool-path where its plan allows the motion to come (planner.Exits: a clear way on
+and off, joints a laying can follow). A laying the motion check finds too fast for the joints (their
+velocity or acceleration limit: the laying speed is the schedule's, not the arm's to choose) is placed
+again in the next round with its laying timed at each candidate base, in the same rounds as the waits.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
+from fpjax.planning.laying import LayingPlanner
 from fpjax.planning.motion import DEFAULT_MOTION, MotionLimits
 from fpjax.planning.motion_check import transition_waits, validate_all
-from fpjax.planning.planner import Planner, PlanResult, plan_data
-from fpjax.planning.transitions import plan_motion
+from fpjax.planning.planner import Exits, Planner, PlanResult, base_heights, plan_data
+from fpjax.planning.transitions import TransitionPlanner, plan_motion
 from fpjax.planning.validate import PartModel
 
 WAIT_ROUNDS = 3  # re-plans with longer waits, at most
@@ -33,6 +40,7 @@ class Stage2:
     plan: object  # fpjax.plan_file.PlanData
     short: list[dict[str, float]] = field(default_factory=list)  # per round: {tool-path id: s} transitions short
     seconds: dict[str, float] = field(default_factory=dict)
+    timed: list[str] = field(default_factory=list)  # tool-path ids placed with their laying timed (Exits.timed)
 
     @property
     def rounds(self) -> int:
@@ -62,27 +70,51 @@ def plan_solution(
     model = PartModel.of(part)
     waits: dict[str, float] = {}
     seconds: dict[str, float] = {}
-    short = []
+    short, timed = [], set()
+    # One transition and laying planner for every round and the motion: the ways off a tool-path the
+    # placements tried are not found again.
+    exits = None
+    if motion and max_steps is None:
+        z = base_heights(planner.robot, airs)
+        exits = Exits(
+            TransitionPlanner(planner.robot, z, model.hull, model.surface, limits), LayingPlanner(planner.robot, limits)
+        )
     while True:
         t0 = time.perf_counter()
-        result = planner.plan(airs, sequences, seed=seed, progress=progress, max_steps=max_steps, waits=waits)
+        if exits is not None:
+            exits = dataclasses.replace(exits, timed=frozenset(timed))
+        result = planner.plan(
+            airs, sequences, seed=seed, progress=progress, max_steps=max_steps, waits=waits, exits=exits
+        )
         plan = plan_data(result, planner, airs, *refs)
         t1 = time.perf_counter()
         if motion and max_steps is None:
-            plan.motion = plan_motion(plan, part, limits, model)
+            plan.motion = plan_motion(plan, part, limits, model, exits.ways, exits.follower)
         t2 = time.perf_counter()
         report = validate_all(plan, part, file, model)
         for key, spent in (("steps", t1 - t0), ("motion", t2 - t1), ("check", time.perf_counter() - t2)):
             seconds[key] = seconds.get(key, 0.0) + spent
-        more = transition_waits(report["motion"]["violations"]) if report.get("motion") else {}
+        rows = report["motion"]["violations"] if report.get("motion") else []
+        more, fast = transition_waits(rows), fast_layings(rows) - timed
         short.append(more)
         # A plan with unreached waypoints is not feasible whatever its transitions: no re-plan for it.
-        if not more or result.failures or len(short) > WAIT_ROUNDS:
+        if not (more or fast) or result.failures or len(short) > WAIT_ROUNDS:
             break
+        timed |= fast
         scale, extra = WAIT_MARGIN
         for pid, shortfall in more.items():
             waits[pid] = waits.get(pid, 0.0) + scale * shortfall + extra
     report["unreached"] = [dict(f) for f in result.failures]
     report["feasible"] = report["feasible"] and not report["unreached"]
     plan.report = report
-    return Stage2(result, plan, short, seconds)
+    return Stage2(result, plan, short, seconds, sorted(timed))
+
+
+def fast_layings(violations: list[dict]) -> set[str]:
+    """The tool-path ids of the motion check's rows (`violations`) whose laying moves a joint faster or
+    with more acceleration than its limit ("doing": "laying ID")."""
+    return {
+        row["doing"].split(" ", 1)[1]
+        for row in violations
+        if row["constraint"] in ("joint_velocity", "joint_acceleration") and row.get("doing", "").startswith("laying ")
+    }

@@ -207,6 +207,7 @@ class TransitionPlanner:
         self.polygon = grown_hull(self.hull, half + limits.route_margin)
         self.carry = carry_pose(robot) if limits.carry is None else np.asarray(limits.carry, np.float64)
         self.offset = Offsetter(robot)
+        self._ways: dict[tuple, tuple[list, bool]] = {}  # `way_off`'s answers, by pose
 
     def _move(self, kind, a, b, t0=0.0, t1=0.0):
         return Move(kind, t0, t1, a, b, self.limits, self.velocity)
@@ -218,6 +219,21 @@ class TransitionPlanner:
         and three times as far, then straight up, and then all again from twice and three times the
         stand-off (the first clear one; else the one whose least clearance, from the part or of the arm from
         itself, is greatest)."""
+        return self.way_off(pose, normal, air)[0]
+
+    def way_off(self, pose, normal, air: int = 0) -> tuple[list[tuple[str, np.ndarray]], bool]:
+        """(`leave`'s knots, whether they keep CLEARANCE from the part and the arm's spheres apart; True
+        without a surface to check). Answered once per pose (to 1e-9, the yaw by whole turns aside): the
+        planner asks at every placement it weighs, the motion again for the ones it keeps."""
+        pose, normal = np.asarray(pose, np.float64), np.asarray(normal, np.float64)
+        key = (air, np.round(np.concatenate([pose[:2], [np.mod(pose[2], 2 * np.pi)], pose[3:], normal]), 9).tobytes())
+        if key not in self._ways:
+            self._ways[key] = self._way_off(pose, normal, air)
+        knots, clear = self._ways[key]
+        return [(kind, np.concatenate([pose[:3], b[3:]])) for kind, b in knots], clear
+
+    def _way_off(self, pose, normal, air: int) -> tuple[list[tuple[str, np.ndarray]], bool]:
+        """`way_off`'s answer, found."""
         q, yaw = pose[3:], pose[2]
         tried, up_z, normal = [], np.array([0.0, 0.0, 1.0]), np.asarray(normal)
         for retreat in STAND_OFFS:
@@ -231,14 +247,18 @@ class TransitionPlanner:
                     knots.append(("lift", np.concatenate([pose[:3], high])))
                 knots.append(("lift", np.concatenate([pose[:3], self.carry])))
                 if self.surface is None:
-                    return knots
+                    return knots, True
                 part, arm = self._gaps(pose, knots, air)
                 if part >= CLEARANCE and arm >= 0.0:
-                    return knots
+                    return knots, True
                 tried.append((min(part, arm), knots))
-        if not tried:
-            return [("lift", np.concatenate([pose[:3], self.carry]))]
-        return max(tried, key=lambda t: t[0])[1]
+        if not tried:  # no offset pose within the limits: folded from where it lays
+            knots = [("lift", np.concatenate([pose[:3], self.carry]))]
+            if self.surface is None:
+                return knots, True
+            part, arm = self._gaps(pose, knots, air)
+            return knots, part >= CLEARANCE and arm >= 0.0
+        return max(tried, key=lambda t: t[0])[1], False
 
     def _gaps(self, pose, knots, air: int) -> tuple[float, float]:
         """m: along the straight moves through `knots` from `pose`, sampled so that no joint turns more than
@@ -337,10 +357,11 @@ def _moves_before(knots, pose, count) -> int:
     return moves
 
 
-def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None):
+def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None, ways=None, follower=None):
     """Every AIR's motion for a PlanData (fpjax.plan_file) of `part`: a PlanMotion (its `motion`), the
     layings' knots (planning/laying.py) and the moves between tool-paths. `model`: the part as the validator
-    measures it (validate.PartModel), when built already."""
+    measures it (validate.PartModel), when built already; `ways`, `follower`: a TransitionPlanner and a
+    LayingPlanner of the plan's robot, base heights and `limits` to use (None: new ones)."""
     from fpjax.plan_file import PlanMotion
     from fpjax.planning.validate import PartModel, resolve
 
@@ -348,8 +369,10 @@ def plan_motion(plan, part, limits: MotionLimits = DEFAULT_MOTION, model=None):
     inst = part.instance
     waypoint_of, _ = resolve(plan, part)
     waypoints, normals = inst.path_waypoints, inst.path_normals
-    planner = TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, limits)
-    follower = LayingPlanner(plan.robot, limits)
+    planner = ways or TransitionPlanner(plan.robot, plan.base_z, model.hull, model.surface, limits)
+    follower = follower or LayingPlanner(plan.robot, limits)
+    if not np.array_equal(planner.base_z, plan.base_z) or planner.limits != limits or follower.limits != limits:
+        raise ValueError("plan_motion: the planners given are for other base heights or limits than the plan's")
     visits = air_visits(plan.times, plan.bases, plan.joints, waypoint_of, len(plan.airs))
     moves, layings = [], []
     for i, v in enumerate(visits):

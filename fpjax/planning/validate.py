@@ -147,6 +147,15 @@ def link_transforms(chain: Chain, q: np.ndarray, bases: np.ndarray, base_z: np.n
     return np.stack(out, axis=-3)
 
 
+def wrist_side(chain: Chain, q: np.ndarray, bases: np.ndarray, base_z) -> np.ndarray:
+    """[...]: (a4 x a6) . a5 of the last three joints' world axes at joints q [..., dof] on base poses
+    [..., 3]: sin q5 on arms like fpjax-6dof's and a UR's. Its sign is the wrist's side; it is zero where
+    axes 4 and 6 line up (the wrist's singularity, where those joints turn fast for any roller motion)."""
+    tf = link_transforms(chain, q, bases, np.broadcast_to(base_z, q.shape[:-1]))
+    axes = [tf[..., j + 1, :3, :3] @ np.asarray(chain.axes[j], np.float64) for j in chain.movable[-3:]]
+    return np.einsum("...i,...i", np.cross(axes[0], axes[2]), axes[1])
+
+
 def sphere_centers(robot: Robot, transforms: np.ndarray) -> np.ndarray:
     """[..., S, 3]: the sphere model's world centres from every link's transform [..., L, 4, 4]."""
     t_s = transforms[..., robot.spheres.link, :, :]

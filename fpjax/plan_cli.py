@@ -247,10 +247,10 @@ def cmd_plan(args) -> int:
             f"makespan {plan.times[-1]:.1f} s"
             + (f" (the allocation's {scheduled:.1f} s)" if scheduled is not None else "")
         )
-    if got.timed:
+    if got.fast:
         print(
-            f"re-placed: {len(got.timed)} tool-paths whose laying was too fast for the joints, placed again "
-            f"with the laying timed at each candidate base: {', '.join(got.timed)}"
+            f"timed: {len(got.fast)} layings were too fast for the joints ({', '.join(got.fast)}); the later "
+            "rounds timed every laying at each candidate base"
         )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")

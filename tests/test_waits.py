@@ -124,3 +124,40 @@ def test_schedule_visits_adds_each_wait_after_the_max_of_ready_and_release():
     # B: 1 + 2 = 3 to 7; A: 1 to 2; C: max(2 + 1, 7) = 7 to 8.
     assert [(d.k, d.time) for d in due[0]] == [(0, 1.0), (0, 2.0), (2, 7.0), (2, 8.0)]
     assert [(d.k, d.time) for d in due[1]] == [(1, 3.0), (1, 7.0)]
+
+
+def test_once_a_laying_is_too_fast_the_next_round_times_every_laying(patch_plan, monkeypatch):
+    # stage2.plan_solution's rounds: the first finds L1-P01's laying too fast (the motion check's rows as
+    # stage2.fast_layings reads them, made so here); the second round places every tool-path with its
+    # laying timed (Exits.timed): each placement asks the LayingPlanner's peaks of the tool-path laid at
+    # its waypoints' step times (the segments' lengths at the AIR's speed). Peaks within the limits
+    # (stood in for here: the real ones, tests/test_motion.py) are accepted, and no third round runs.
+    from fpjax.planning import stage2
+    from fpjax.planning.laying import LayingPlanner
+    from tests.instances import PATCH_SEQUENCES
+
+    part, planner, airs, _, _ = patch_plan
+    inst = part.instance
+    timed, asked = [], []
+    plan = planner.plan
+
+    def recorded(*args, exits=None, **kwargs):
+        timed.append(exits.timed)
+        return plan(*args, exits=exits, **kwargs)
+
+    def peaks(self, k, times, poses, base_z, waypoints, normals):
+        asked.append((k, np.asarray(times), np.asarray(poses)))
+        return 0.5, 0.5
+
+    monkeypatch.setattr(planner, "plan", recorded)
+    monkeypatch.setattr(LayingPlanner, "peaks", peaks)
+    monkeypatch.setattr(stage2, "fast_layings", lambda rows: {"L1-P01"})  # asked after the first round only
+    got = stage2.plan_solution(planner, part, airs, PATCH_SEQUENCES, ("dome-patch", None, "patch.alloc.json#0"))
+    assert timed == [False, True] and got.rounds == 2 and got.fast == ["L1-P01"]
+    assert got.plan.report["feasible"]
+    assert {inst.ids[k] for k, _, _ in asked} == set(inst.ids)  # every tool-path's placement asked
+    for k, times, poses in asked:
+        m = int(inst.waypoint_mask[k].sum())
+        i = next(i for i, seq in enumerate(PATCH_SEQUENCES) if inst.ids[k] in seq)
+        assert poses.shape == (m, 9)
+        np.testing.assert_allclose(np.diff(times), inst.segment_lengths[k, : m - 1] / airs[i].speed, atol=1e-6)

@@ -46,6 +46,7 @@ MAX_STEP = 0.1  # rad: the most a Gauss-Newton step moves a joint while followin
 POSITION_TOLERANCE = 1e-5  # m: a knot's centre farther off its point is solved again with the orientation
 LOOSE = 1e-3  # weighed this much less: the centre first, the orientation only a tie-break
 BATCH = 256  # knots are solved in batches of a multiple of this many (one compiled shape per multiple)
+ONE_PATH_BATCH = 32  # and `peaks`' knots (one tool-path's: a knot of each segment at a time) of this many
 
 
 def start_law(switch: float, h: float):
@@ -304,11 +305,12 @@ class LayingPlanner:
         loose = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT * LOOSE, max_step=MAX_STEP)
         self._solve_loose = jax.jit(jax.vmap(loose, in_axes=(0, 0, 0, 0, None, None)))
 
-    def knots(self, visits, base_z: float, waypoints, normals):
+    def knots(self, visits, base_z: float, waypoints, normals, batch: int = BATCH):
         """One AIR's visits [(k, times [M], poses [M, 9])] (motion.air_visits, every waypoint of each
         tool-path, in order) on bases at height base_z m, the tool-paths' waypoints and normals [M_k, 3]:
         the same visits with the knots in between, (k, times [K], poses [K, 9]), and the largest IK
-        residuals over the knots (the centre's, m; the orientation's, a rotation-matrix entry)."""
+        residuals over the knots (the centre's, m; the orientation's, a rotation-matrix entry). The knots'
+        solves are padded to a multiple of `batch` lanes."""
         plans, starts, depth, roots, targets_p, targets_r = [], [], [], [], [], []
         r = self.robot.roller_radius
         for k, times, poses in visits:
@@ -341,7 +343,7 @@ class LayingPlanner:
                 targets_r.extend(s_frame @ turn)
                 rows += [(m + u[j], first + j) for j in range(len(u))] + [(m + 1.0, None)]
             plans.append((k, times, poses, rows))
-        solved, worst = self._continued(starts, np.array(depth, int), roots, targets_p, targets_r)
+        solved, worst = self._continued(starts, np.array(depth, int), roots, targets_p, targets_r, batch)
         out = []
         for k, times, poses, rows in plans:
             waypoint = iter(poses)
@@ -358,7 +360,11 @@ class LayingPlanner:
         and motion.Laying lay it: its joints' largest velocity and acceleration, each over its limit (the
         most of any joint), sampled every quarter of `sample_time`. Above 1: the motion check reports it."""
         ((_, t, q),), _ = self.knots(
-            [(k, np.asarray(times, np.float64), np.asarray(poses, np.float64))], base_z, waypoints, normals
+            [(k, np.asarray(times, np.float64), np.asarray(poses, np.float64))],
+            base_z,
+            waypoints,
+            normals,
+            ONE_PATH_BATCH,
         )
         lay = Laying(k, t, q, self.robot.lower, self.robot.upper)
         count = int(np.ceil((lay.t1 - lay.t0) / (0.25 * self.limits.sample_time))) + 1
@@ -499,11 +505,11 @@ class LayingPlanner:
         ratio = np.abs(acc) / self._acceleration
         return float(ratio.max()) if axis is None else ratio.max(axis=(1, 2))
 
-    def _continued(self, starts, depth, roots, targets_p, targets_r):
+    def _continued(self, starts, depth, roots, targets_p, targets_r, batch: int = BATCH):
         """The knots' IK by continuation along each segment: the knots at depth d (the d-th of their segment,
         depth [K]) solved together, each from the one before it (the first from its segment's waypoint,
         starts [K, 6]), so that a knot 1 cm on keeps its branch of the arm's inverse kinematics; steps of at
-        most MAX_STEP rad. Batches padded to a multiple of BATCH. Returns (q [K, 6], (the worst position
+        most MAX_STEP rad. Batches padded to a multiple of `batch`. Returns (q [K, 6], (the worst position
         m, orientation))."""
         K = len(starts)
         q = np.asarray(starts, np.float64).reshape(K, -1).copy()
@@ -512,8 +518,8 @@ class LayingPlanner:
         roots, targets_p, targets_r = (np.asarray(a, np.float64) for a in (roots, targets_p, targets_r))
         position, rotation = np.zeros(K), np.zeros(K)
 
-        def solve(kernel, lanes, start):  # knots `lanes` from joints start [len(lanes), 6], padded to BATCH
-            pad = np.concatenate([lanes, np.full(BATCH * int(np.ceil(len(lanes) / BATCH)) - len(lanes), lanes[0])])
+        def solve(kernel, lanes, start):  # knots `lanes` from joints start [len(lanes), 6], padded to `batch`
+            pad = np.concatenate([lanes, np.full(batch * int(np.ceil(len(lanes) / batch)) - len(lanes), lanes[0])])
             first = np.concatenate([start, start[:1].repeat(len(pad) - len(lanes), 0)])
             got = kernel(first, roots[pad], targets_p[pad], targets_r[pad], self.robot.lower, self.robot.upper)
             q[lanes], position[lanes], rotation[lanes] = (np.asarray(g)[: len(lanes)] for g in got)

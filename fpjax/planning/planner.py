@@ -64,14 +64,13 @@ class Exits:
     """What `Planner.plan` asks of a tool-path's plan for the motion to come, where some candidate base
     allows (base.BasePlacer.place's accept test): joints that a laying can follow (`layable`), a clear way
     onto its first waypoint and off its last one (transitions.TransitionPlanner.way_off: where a transition
-    arrives and leaves) and, for the tool-paths in `timed`, a laying within the joints' velocity and
-    acceleration limits (laying.LayingPlanner.peaks; stage2.plan_solution names the ones the motion check
-    found too fast). `ways` and `follower` are the ones that plan the motion afterwards (their results
+    arrives and leaves) and, when `timed`, a laying within the joints' velocity and acceleration limits
+    (laying.LayingPlanner.peaks; stage2.plan_solution asks it once the motion check finds one too fast). `ways` and `follower` are the ones that plan the motion afterwards (their results
     kept for it: transitions.plan_motion)."""
 
     ways: TransitionPlanner  # on the plan's AIRs' base heights (`base_heights`)
     follower: LayingPlanner
-    timed: frozenset[str] = frozenset()  # tool-path ids
+    timed: bool = False
 
 
 def base_heights(robot: Robot, airs) -> np.ndarray:
@@ -302,7 +301,7 @@ class Planner:
                     return False
                 if not all(ways.way_off(xs[j, : N_BASE + N_JOINTS], normals[j], i)[1] for j in (0, -1)):
                     return False
-                if inst.ids[k] not in exits.timed:
+                if not exits.timed:
                     return True
                 peaks = exits.follower.peaks(
                     k, times_of[k], xs[:, : N_BASE + N_JOINTS], base_z[i], inst.path_waypoints, inst.path_normals

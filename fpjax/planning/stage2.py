@@ -9,9 +9,10 @@ fits, at most `WAIT_ROUNDS` times; what still does not fit is reported as before
 transitions of a plan with unreached waypoints (not feasible in any case: it is not planned again).
 
 Every round places each tool-path where its plan allows the motion to come (planner.Exits: a clear way on
-and off, joints a laying can follow). A laying the motion check finds too fast for the joints (their
-velocity or acceleration limit: the laying speed is the schedule's, not the arm's to choose) is placed
-again in the next round with its laying timed at each candidate base, in the same rounds as the waits.
+and off, joints a laying can follow). When the motion check finds a laying too fast for the joints (their
+velocity or acceleration limit: the laying speed is the schedule's, not the arm's to choose), the next
+rounds time every laying at each candidate base (`Exits.timed`): every one, not only those found, since a
+tool-path placed elsewhere moves the AIR's bases for the ones after it. These rounds are the waits' rounds.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ class Stage2:
     plan: object  # fpjax.plan_file.PlanData
     short: list[dict[str, float]] = field(default_factory=list)  # per round: {tool-path id: s} transitions short
     seconds: dict[str, float] = field(default_factory=dict)
-    timed: list[str] = field(default_factory=list)  # tool-path ids placed with their laying timed (Exits.timed)
+    fast: list[str] = field(default_factory=list)  # tool-path ids whose laying was too fast before Exits.timed
 
     @property
     def rounds(self) -> int:
@@ -70,7 +71,7 @@ def plan_solution(
     model = PartModel.of(part)
     waits: dict[str, float] = {}
     seconds: dict[str, float] = {}
-    short, timed = [], set()
+    short, fast = [], []
     # One transition and laying planner for every round and the motion: the ways off a tool-path the
     # placements tried are not found again.
     exits = None
@@ -82,7 +83,7 @@ def plan_solution(
     while True:
         t0 = time.perf_counter()
         if exits is not None:
-            exits = dataclasses.replace(exits, timed=frozenset(timed))
+            exits = dataclasses.replace(exits, timed=bool(fast))
         result = planner.plan(
             airs, sequences, seed=seed, progress=progress, max_steps=max_steps, waits=waits, exits=exits
         )
@@ -95,19 +96,19 @@ def plan_solution(
         for key, spent in (("steps", t1 - t0), ("motion", t2 - t1), ("check", time.perf_counter() - t2)):
             seconds[key] = seconds.get(key, 0.0) + spent
         rows = report["motion"]["violations"] if report.get("motion") else []
-        more, fast = transition_waits(rows), fast_layings(rows) - timed
+        more, too_fast = transition_waits(rows), [] if fast else sorted(fast_layings(rows))
         short.append(more)
         # A plan with unreached waypoints is not feasible whatever its transitions: no re-plan for it.
-        if not (more or fast) or result.failures or len(short) > WAIT_ROUNDS:
+        if not (more or too_fast) or result.failures or len(short) > WAIT_ROUNDS:
             break
-        timed |= fast
+        fast = fast or too_fast
         scale, extra = WAIT_MARGIN
         for pid, shortfall in more.items():
             waits[pid] = waits.get(pid, 0.0) + scale * shortfall + extra
     report["unreached"] = [dict(f) for f in result.failures]
     report["feasible"] = report["feasible"] and not report["unreached"]
     plan.report = report
-    return Stage2(result, plan, short, seconds, sorted(timed))
+    return Stage2(result, plan, short, seconds, fast)
 
 
 def fast_layings(violations: list[dict]) -> set[str]:

@@ -35,9 +35,10 @@ with the base pinned, against the other AIRs' present poses. A base from which s
 certainly out of the arm's reach is skipped unsolved. A fixed base has only candidate 1. When no
 candidate plans the whole tool-path, the one that plans the most waypoints from the first is used (the
 other AIRs move on meanwhile; each step re-solves against their poses at that step).
-With an `accept` test (the planner's: a clear way onto the first waypoint and off the last one,
-transitions.TransitionPlanner.way_off), a whole-tool-path plan that fails it does not win: the search
-goes on, and when no candidate passes, the first such plan is used (as without the test).
+With an `accept` test (the planner's, planner.Exits: joints a laying can follow, a clear way onto the
+first waypoint and off the last, the laying within the joints' limits), a whole-tool-path plan that
+fails it does not win: the search goes on, and when no candidate passes, the first such plan is used (as
+without the test).
 """
 
 from __future__ import annotations

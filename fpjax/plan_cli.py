@@ -32,6 +32,12 @@ def add_plan_parsers(sub) -> None:
         help="JSON or YAML of the motion's limits to change (e.g. joint_acceleration: [3, 3, 4, 8, 8, 10]; "
         "docs/model.md, Executable motion)",
     )
+    p.add_argument(
+        "--numerical-check",
+        action="store_true",
+        help="an arm without the closed-form inverse kinematics: check candidate bases in batch, numerically, "
+        "instead of by the serial search alone (docs/model.md, Base placement)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("-o", "--output", required=True, help="plan file to write (JSON)")
     p.set_defaults(run=cmd_plan)
@@ -186,8 +192,10 @@ def cmd_plan(args) -> int:
     from fpjax.files import read_json
     from fpjax.kinematics.robots import load_robot
     from fpjax.plan_file import read_motion_limits, save_plan
+    from fpjax.planning.candidates import PathCheckConfig
+    from fpjax.planning.config import PlannerConfig
     from fpjax.planning.motion import DEFAULT_MOTION
-    from fpjax.planning.planner import Planner
+    from fpjax.planning.planner import DEFAULT_CONFIG, Planner
     from fpjax.planning.stage2 import plan_solution
     from fpjax.progress import Progress
 
@@ -204,7 +212,8 @@ def cmd_plan(args) -> int:
     robot = load_robot(args.robot, args.spheres)
     limits = read_motion_limits(args.motion_limits, robot.chain.dof) if args.motion_limits else DEFAULT_MOTION
     t0 = time.perf_counter()
-    planner = Planner(part.instance, part.mesh, robot)
+    config = PlannerConfig(check=PathCheckConfig(numerical=True)) if args.numerical_check else DEFAULT_CONFIG
+    planner = Planner(part.instance, part.mesh, robot, config)
     scene_seconds = time.perf_counter() - t0
     ref_file = None
     if data.get("instance_file") and not args.instance:
@@ -251,6 +260,13 @@ def cmd_plan(args) -> int:
         print(
             f"timed: {len(got.fast)} layings were too fast for the joints ({', '.join(got.fast)}); the later "
             "rounds timed every laying at each candidate base"
+        )
+    tried = got.rerouted[-1] if got.rerouted else []
+    if tried:
+        mended = sum(e["clearance"] >= 0.0 for e in tried)
+        print(
+            f"rerouted: {len(tried)} transitions came within another AIR and were re-planned around it, "
+            f"{mended} clear of it now" + (f", {len(tried) - mended} not (below)" if mended < len(tried) else "")
         )
     print("\n".join(report_lines(report)))
     print(f"wrote {args.output}")

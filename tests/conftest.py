@@ -84,6 +84,21 @@ def ur_patch_plan(dome_part):
     return part, planner, airs, got.result, got.plan
 
 
+@pytest.fixture(scope="session")
+def patch_motion(patch_plan):
+    """The patch plan with its motion planned: (part, model, plan, its motions)."""
+    from fpjax.planning.motion_check import plan_motions
+    from fpjax.planning.transitions import plan_motion
+    from fpjax.planning.validate import PartModel, resolve
+
+    part, _, _, _, plan = patch_plan
+    plan = dataclasses.replace(plan)
+    model = PartModel.of(part)
+    plan.motion = plan_motion(plan, part, model=model)
+    waypoint_of, _ = resolve(plan, part)
+    return part, model, plan, plan_motions(plan, waypoint_of)
+
+
 FIXED_BASES = [(1.1 * np.cos(np.radians(a)), 1.1 * np.sin(np.radians(a)), 0.3) for a in (30.0, 180.0)]
 
 

@@ -465,17 +465,6 @@ def test_the_carry_pose_reaches_least_far_from_the_base(robot, arm):
         assert reach[0] < reach[1] - 0.03
 
 
-@pytest.fixture(scope="module")
-def patch_motion(patch_plan):
-    """The patch plan with its motion planned: (part, model, plan, its motions)."""
-    part, _, _, _, plan = patch_plan
-    plan = dataclasses.replace(plan)
-    model = PartModel.of(part)
-    plan.motion = plan_motion(plan, part, model=model)
-    waypoint_of, _ = resolve(plan, part)
-    return part, model, plan, plan_motions(plan, waypoint_of)
-
-
 def test_the_patch_plan_moves_safely_and_on_time(patch_motion):
     part, model, plan, motions = patch_motion
     report = validate_all(plan, part, "patch", model)

@@ -67,19 +67,19 @@ def samples(motions: list[AirMotion], limits: MotionLimits, robot, base_z):
     """The samples, CHUNK intervals at a time: from 0 to the last piece's end every `sample_time` s, each
     interval in which a sphere travels more than `sample_travel` m divided by the ratio (travel is near
     linear over 10 ms), at most MAX_DIVISION times (more is a jump: `continuity` reports it). Yields (times
-    [K], the samples' `_centers`)."""
+    [K], the samples' `motion_states`)."""
     end = max((m.pieces[-1].t1 for m in motions if m.pieces), default=0.0)
     coarse = np.linspace(0.0, end, max(int(np.ceil(end / limits.sample_time)) + 1, 2))
     for start in range(0, len(coarse) - 1, CHUNK):
         t = coarse[start : start + CHUNK + 1]  # the next chunk's first sample closes this one
-        got = _centers(robot, base_z, motions, t)
+        got = motion_states(robot, base_z, motions, t)
         travel = np.linalg.norm(np.diff(got[0], axis=0), axis=-1).max(axis=(1, 2))  # [K - 1]
         parts = np.clip(np.ceil(travel / limits.sample_travel), 1, MAX_DIVISION).astype(int)
         if parts.max() > 1:
             steps = np.repeat(np.diff(t) / parts, parts)
             t = np.concatenate([[t[0]], t[0] + np.cumsum(steps)])
             t[-1] = coarse[min(start + CHUNK, len(coarse) - 1)]
-            got = _centers(robot, base_z, motions, t)
+            got = motion_states(robot, base_z, motions, t)
         last = start + CHUNK >= len(coarse) - 1
         keep = slice(None) if last else slice(0, -1)
         yield t[keep], tuple(g[keep] for g in got)
@@ -97,7 +97,7 @@ def continuity(motion: AirMotion) -> list[dict]:
     return rows
 
 
-def _centers(robot, base_z, motions, t):
+def motion_states(robot, base_z, motions, t):
     """At times t [K]: the spheres' centres [K, n, S, 3], configurations, velocities, accelerations [K, n, 9]
     and the kinds' indices in KINDS [K, n]."""
     evaluated = [m.evaluate(t) for m in motions]

@@ -25,6 +25,7 @@ from fpjax.planning.laying import LayingPlanner
 from fpjax.planning.motion import DEFAULT_MOTION, MotionLimits
 from fpjax.planning.motion_check import transition_waits, validate_all
 from fpjax.planning.planner import Exits, Planner, PlanResult, base_heights, plan_data
+from fpjax.planning.reroute import reroute
 from fpjax.planning.transitions import TransitionPlanner, plan_motion
 from fpjax.planning.validate import PartModel
 
@@ -42,6 +43,7 @@ class Stage2:
     short: list[dict[str, float]] = field(default_factory=list)  # per round: {tool-path id: s} transitions short
     seconds: dict[str, float] = field(default_factory=dict)
     fast: list[str] = field(default_factory=list)  # tool-path ids whose laying was too fast before Exits.timed
+    rerouted: list[list[dict]] = field(default_factory=list)  # per round: the transitions re-planned (reroute.py)
 
     @property
     def rounds(self) -> int:
@@ -71,7 +73,7 @@ def plan_solution(
     model = PartModel.of(part)
     waits: dict[str, float] = {}
     seconds: dict[str, float] = {}
-    short, fast = [], []
+    short, fast, rerouted = [], [], []
     # One transition and laying planner for every round and the motion: the ways off a tool-path the
     # placements tried are not found again.
     exits = None
@@ -93,9 +95,18 @@ def plan_solution(
             plan.motion = plan_motion(plan, part, limits, model, exits.ways, exits.follower)
         t2 = time.perf_counter()
         report = validate_all(plan, part, file, model)
-        for key, spent in (("steps", t1 - t0), ("motion", t2 - t1), ("check", time.perf_counter() - t2)):
-            seconds[key] = seconds.get(key, 0.0) + spent
         rows = report["motion"]["violations"] if report.get("motion") else []
+        t3, tried = time.perf_counter(), []
+        if exits is not None and any(r["constraint"] == "air_clearance" for r in rows):
+            plan.motion, tried = reroute(plan, part, rows, exits.ways)
+        t4 = time.perf_counter()
+        if any(e["route"] is not None for e in tried):
+            report = validate_all(plan, part, file, model)
+            rows = report["motion"]["violations"]
+        rerouted.append(tried)
+        spent = {"steps": t1 - t0, "motion": t2 - t1 + t4 - t3, "check": t3 - t2 + time.perf_counter() - t4}
+        for key, value in spent.items():
+            seconds[key] = seconds.get(key, 0.0) + value
         more, too_fast = transition_waits(rows), [] if fast else sorted(fast_layings(rows))
         short.append(more)
         # A plan with unreached waypoints is not feasible whatever its transitions: no re-plan for it.
@@ -108,7 +119,7 @@ def plan_solution(
     report["unreached"] = [dict(f) for f in result.failures]
     report["feasible"] = report["feasible"] and not report["unreached"]
     plan.report = report
-    return Stage2(result, plan, short, seconds, fast)
+    return Stage2(result, plan, short, seconds, fast, rerouted)
 
 
 def fast_layings(violations: list[dict]) -> set[str]:

@@ -19,6 +19,7 @@ the time it has (motion_check.transition_times).
 from __future__ import annotations
 
 import heapq
+from dataclasses import dataclass
 from functools import partial
 
 import jax
@@ -192,6 +193,27 @@ def _outside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return point + (depth[e] + 1e-6) * normals[e]
 
 
+WAITS = ("folded", "early", "high", "above", "retracted", "lifted")  # where a transition spends its spare
+# time: folded at the next base before it unfolds (the default: over the part only to work), folded before it
+# drives, at the top of the way onto the next tool-path, at its stand-off over the first waypoint, at the
+# stand-off over the last waypoint, at the top of the way off it (planning/reroute.py tries them in turn)
+
+
+@dataclass(frozen=True)
+class Window:
+    """One transition of AIR `air`: from pose a [9] (a last waypoint's; None before its first tool-path) at
+    t0 s to pose b [9] (a first waypoint's; None after its last) by t1 s (None: as soon as it can), with
+    the part's normals [3] there."""
+
+    air: int
+    t0: float
+    t1: float | None
+    a: np.ndarray | None
+    normal_a: np.ndarray | None
+    b: np.ndarray | None
+    normal_b: np.ndarray | None
+
+
 class TransitionPlanner:
     """Every AIR's motion for a plan's poses (the module's docstring)."""
 
@@ -208,6 +230,7 @@ class TransitionPlanner:
         self.carry = carry_pose(robot) if limits.carry is None else np.asarray(limits.carry, np.float64)
         self.offset = Offsetter(robot)
         self._ways: dict[tuple, tuple[list, bool]] = {}  # `way_off`'s answers, by pose
+        self._all_ways: dict[tuple, list] = {}  # `ways`' answers, by pose
 
     def _move(self, kind, a, b, t0=0.0, t1=0.0):
         return Move(kind, t0, t1, a, b, self.limits, self.velocity)
@@ -226,16 +249,39 @@ class TransitionPlanner:
         without a surface to check). Answered once per pose (to 1e-9, the yaw by whole turns aside): the
         planner asks at every placement it weighs, the motion again for the ones it keeps."""
         pose, normal = np.asarray(pose, np.float64), np.asarray(normal, np.float64)
-        key = (air, np.round(np.concatenate([pose[:2], [np.mod(pose[2], 2 * np.pi)], pose[3:], normal]), 9).tobytes())
+        key = self._key(pose, normal, air)
         if key not in self._ways:
             self._ways[key] = self._way_off(pose, normal, air)
         knots, clear = self._ways[key]
-        return [(kind, np.concatenate([pose[:3], b[3:]])) for kind, b in knots], clear
+        return self._at(pose, knots), clear
 
-    def _way_off(self, pose, normal, air: int) -> tuple[list[tuple[str, np.ndarray]], bool]:
-        """`way_off`'s answer, found."""
+    def ways(self, pose, normal, air: int = 0) -> list[list[tuple[str, np.ndarray]]]:
+        """Every way off a pose [9] that keeps CLEARANCE from the part and the arm's spheres apart, in the order
+        `leave` tries them (its own first), each as `leave`'s knots; `way_off`'s alone when none is clear. What
+        a transition re-planned around the other AIRs chooses from (planning/reroute.py); answered once per
+        pose, like `way_off`."""
+        pose, normal = np.asarray(pose, np.float64), np.asarray(normal, np.float64)
+        key = self._key(pose, normal, air)
+        if key not in self._all_ways:
+            clear = [knots for knots, part, arm in self._candidates(pose, normal, air) if _is_clear(part, arm)]
+            self._all_ways[key] = clear or [self.way_off(pose, normal, air)[0]]
+        return [self._at(pose, knots) for knots in self._all_ways[key]]
+
+    @staticmethod
+    def _key(pose, normal, air):
+        return (air, np.round(np.concatenate([pose[:2], [np.mod(pose[2], 2 * np.pi)], pose[3:], normal]), 9).tobytes())
+
+    @staticmethod
+    def _at(pose, knots):
+        """The knots on this pose's base (a pose met again by whole turns of the yaw keeps its own)."""
+        return [(kind, np.concatenate([pose[:3], b[3:]])) for kind, b in knots]
+
+    def _candidates(self, pose, normal, air: int):
+        """The ways off a pose [9], in the order `leave` tries them: (knots, least part clearance m, least
+        self-clearance m) each (inf, inf without a surface); the fold alone where no offset pose is within
+        the limits."""
         q, yaw = pose[3:], pose[2]
-        tried, up_z, normal = [], np.array([0.0, 0.0, 1.0]), np.asarray(normal)
+        up_z, normal, found = np.array([0.0, 0.0, 1.0]), np.asarray(normal), False
         for retreat in STAND_OFFS:
             up = self.offset(q, yaw, retreat * self.limits.stand_off * normal)
             if up is None:
@@ -246,18 +292,20 @@ class TransitionPlanner:
                 if high is not None:
                     knots.append(("lift", np.concatenate([pose[:3], high])))
                 knots.append(("lift", np.concatenate([pose[:3], self.carry])))
-                if self.surface is None:
-                    return knots, True
-                part, arm = self._gaps(pose, knots, air)
-                if part >= CLEARANCE and arm >= 0.0:
-                    return knots, True
-                tried.append((min(part, arm), knots))
-        if not tried:  # no offset pose within the limits: folded from where it lays
+                found = True
+                yield (knots, *(self._gaps(pose, knots, air) if self.surface is not None else (np.inf, np.inf)))
+        if not found:  # no offset pose within the limits: folded from where it lays
             knots = [("lift", np.concatenate([pose[:3], self.carry]))]
-            if self.surface is None:
+            yield (knots, *(self._gaps(pose, knots, air) if self.surface is not None else (np.inf, np.inf)))
+
+    def _way_off(self, pose, normal, air: int) -> tuple[list[tuple[str, np.ndarray]], bool]:
+        """`way_off`'s answer, found: the first clear candidate, else the one whose least clearance (from the
+        part or of the arm from itself) is greatest."""
+        tried = []
+        for knots, part, arm in self._candidates(pose, normal, air):
+            if _is_clear(part, arm):
                 return knots, True
-            part, arm = self._gaps(pose, knots, air)
-            return knots, part >= CLEARANCE and arm >= 0.0
+            tried.append((min(part, arm), knots))
         return max(tried, key=lambda t: t[0])[1], False
 
     def _gaps(self, pose, knots, air: int) -> tuple[float, float]:
@@ -281,10 +329,7 @@ class TransitionPlanner:
 
     def arrive(self, pose, normal, air: int = 0) -> list[tuple[str, np.ndarray]]:
         """The knots from the carry pose at a first waypoint's base to that pose [9]: `leave` backwards."""
-        back = self.leave(pose, normal, air)
-        poses = [pose] + [k[1] for k in back]
-        kinds = {"retract": "approach", "lift": "lower"}
-        return [(kinds[back[j][0]], poses[j]) for j in range(len(back) - 1, -1, -1)]
+        return _backwards(pose, self.leave(pose, normal, air))
 
     def drive(self, a, b) -> list[tuple[str, np.ndarray]]:
         """The knots from base a to base b [3] (the arm folded; the yaw turns by b's minus a's): out from the
@@ -303,27 +348,48 @@ class TransitionPlanner:
         """AIR `air`'s motion from its visits in order: (tool-path k, times [M], poses [M, 9]) per tool-path;
         normals[k] [M_k, 3]; `rest` [9] where it stands with no visits. A transition short of time is played
         faster (motion_check.transition_times)."""
-        pieces = []
         if not visits:
             return AirMotion([], rest)
         visits = unwrapped(visits)  # the base turns the short way
-        k0, times0, poses0 = visits[0]
-        first = poses0[0]
-        start = np.concatenate([first[:3], self.carry])
-        self._place(pieces, start, self.arrive(first, normals[k0][0], air), 0.0, times0[0], wait_at=0)
-        for j, (k, times, poses) in enumerate(visits):
-            pieces.append(Laying(k, times, poses, self.robot.lower, self.robot.upper))
-            if j + 1 < len(visits):
-                k_next, times_next, poses_next = visits[j + 1]
-                a, b = poses[-1], poses_next[0]
-                out = self.leave(a, normals[k][-1], air)
-                moving = np.linalg.norm(a[:3] - b[:3]) > 1e-12
-                mid = self.drive(out[-1][1], np.concatenate([b[:3], self.carry])) if moving else []
-                back = self.arrive(b, normals[k_next][0], air)
-                self._place(pieces, a, out + mid + back, times[-1], times_next[0], len(out + mid))
-            else:
-                self._place(pieces, poses[-1], self.leave(poses[-1], normals[k][-1], air), times[-1], None)
+        pieces = []
+        for window, laying in zip(windows(visits, normals, air), visits + [None]):
+            pieces += self.transition(window)
+            if laying is not None:
+                pieces.append(Laying(laying[0], laying[1], laying[2], self.robot.lower, self.robot.upper))
         return AirMotion(pieces)
+
+    def transition(self, window: Window, off: int = 0, on: int = 0, wait: str = WAITS[0]) -> list[Move]:
+        """The moves of a transition (`Window`), timed: off the pose a by its `off`-th way (`options`; 0:
+        `leave`'s), onto b by its `on`-th way backwards, the spare time waited where `wait` (WAITS) says.
+        Before the first tool-path the AIR waits folded at its base ("folded") or at the way's knots; after
+        the last it leaves at once. Empty when that wait does not apply (no such knot)."""
+        out = [] if window.a is None else self._option(window.a, window.normal_a, window.air, off)
+        back = [] if window.b is None else _backwards(window.b, self._option(window.b, window.normal_b, window.air, on))
+        if window.a is None:
+            start, mid = np.concatenate([window.b[:3], self.carry]), []
+        else:
+            start, mid = window.a, []
+            if window.b is not None and np.linalg.norm(window.a[:3] - window.b[:3]) > 1e-12:
+                mid = self.drive(out[-1][1], np.concatenate([window.b[:3], self.carry]))
+        if window.b is None:
+            return self._place([], start, out, window.t0, None) if wait == WAITS[0] else []
+        at = {
+            "folded": len(out) + len(mid),
+            "early": len(out) if mid else None,  # folded before it drives: only where it drives
+            "high": len(out) + len(mid) + 1 if len(back) > 2 else None,
+            "above": len(out) + len(mid) + len(back) - 1 if len(back) > 1 else None,
+            "retracted": 1 if len(out) > 1 else None,
+            "lifted": 2 if len(out) > 2 else None,
+        }[wait]
+        return [] if at is None else self._place([], start, out + mid + back, window.t0, window.t1, at)
+
+    def _option(self, pose, normal, air: int, index: int):
+        return self.leave(pose, normal, air) if index == 0 else self.options(pose, normal, air)[index]
+
+    def options(self, pose, normal, air: int = 0) -> list[list[tuple[str, np.ndarray]]]:
+        """The ways off a pose [9] a transition may take: `leave`'s first, then the other clear ones (`ways`)."""
+        first = self.leave(pose, normal, air)
+        return [first] + [w for w in self.ways(pose, normal, air) if not _same_knots(w, first)]
 
     def _place(self, pieces, pose, knots, t0, t1, wait_at=None):
         """Append the moves through `knots` from `pose`, starting at t0 and, when t1 is given, ending there:
@@ -345,6 +411,37 @@ class TransitionPlanner:
             begin[split:] += available - total
         for m, b0, d in zip(moves, begin, durations):
             pieces.append(self._move(m.kind, m.a, m.b, t0 + b0, t0 + b0 + d))
+        return pieces
+
+
+def windows(visits, normals, air: int = 0) -> list[Window]:
+    """An AIR's transitions from its visits [(k, times [M], poses [M, 9])] (`motion.unwrapped`'s) and the
+    tool-paths' normals [M_k, 3]: before its first tool-path, between each two, after its last."""
+    out, before = [], None
+    for k, times, poses in visits:
+        a = None if before is None else before[2][-1]
+        normal_a = None if before is None else normals[before[0]][-1]
+        t0 = 0.0 if before is None else float(before[1][-1])
+        out.append(Window(air, t0, float(times[0]), a, normal_a, poses[0], normals[k][0]))
+        before = (k, times, poses)
+    k, times, poses = before
+    out.append(Window(air, float(times[-1]), None, poses[-1], normals[k][-1], None, None))
+    return out
+
+
+def _backwards(pose, way) -> list[tuple[str, np.ndarray]]:
+    """A way off `pose` [9] (`leave`'s knots) taken the other way: from its last knot to the pose."""
+    poses = [pose] + [k[1] for k in way]
+    kinds = {"retract": "approach", "lift": "lower"}
+    return [(kinds[way[j][0]], poses[j]) for j in range(len(way) - 1, -1, -1)]
+
+
+def _same_knots(a, b) -> bool:
+    return len(a) == len(b) and all(x == y and np.array_equal(p, q) for (x, p), (y, q) in zip(a, b))
+
+
+def _is_clear(part: float, arm: float) -> bool:
+    return part >= CLEARANCE and arm >= 0.0
 
 
 def _moves_before(knots, pose, count) -> int:

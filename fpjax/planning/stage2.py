@@ -13,6 +13,9 @@ and off, joints a laying can follow). When the motion check finds a laying too f
 velocity or acceleration limit: the laying speed is the schedule's, not the arm's to choose), the next
 rounds time every laying at each candidate base (`Exits.timed`): every one, not only those found, since a
 tool-path placed elsewhere moves the AIR's bases for the ones after it. These rounds are the waits' rounds.
+
+In every round, a transition that the motion check finds inside another AIR is planned again around the
+other AIRs (planning/reroute.py) and the plan checked again; `Stage2.rerouted` says which, per round.
 """
 
 from __future__ import annotations

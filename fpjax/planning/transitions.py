@@ -8,7 +8,8 @@ to the next tool-path's base, first straight away from the part's footprint unti
 any yaw, then round the footprint's circumscribed octagon (`grown_hull`) the shortest way, and in; the arm
 unfolds above the next first waypoint, comes down, and approaches along the normal. Each of these is one
 straight move in configuration space, timed by ruckig. The time left over is spent waiting folded at the new
-base, so that an AIR reaching over the part is there only when it works. Before its first tool-path an AIR
+base, so that an AIR reaching over the part is there only when it works (a transition that meets another
+AIR spends it elsewhere, or takes another of the clear ways: `WAITS`, `options`, planning/reroute.py). Before its first tool-path an AIR
 stands folded at that tool-path's base; after its last it retracts and folds.
 
 When the moves need more time than the window (the next start minus the last finish) they are played faster

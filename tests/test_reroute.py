@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fpjax.planning.motion import AirMotion, MoveData
+from fpjax.planning.motion import AirMotion, Move, MoveData
 from fpjax.planning.motion_check import check_motion, validate_all
 from fpjax.planning.reroute import AVOID_CLEARANCE, _best, _together, reroute, transitions_of
 from fpjax.planning.transitions import CLEARANCE, WAITS, TransitionPlanner, windows
+from fpjax.planning.validate import link_transforms
+from fpjax.planning.validate import sphere_centers as centers_of
 from tests.plan_edits import mesh_distance, sphere_centers
 
 pytestmark = pytest.mark.xdist_group("patch_plan")  # the session's patch plan and its motion (conftest.py)
@@ -107,33 +109,34 @@ def test_a_transition_that_another_air_blocks_takes_a_way_around_it(patch_motion
     blocker = pose.copy()
     blocker[:2], blocker[2] = 2 * roller[:2] - pose[:2], pose[2] + np.pi
     others = [AirMotion([], blocker)]
-    before = check_motion(robot, plan.base_z, [AirMotion(planned)] + others, model, limits)
+
+    def from_zero(moves):  # the window's moves `window.t0` earlier: the check samples from time 0
+        return AirMotion(
+            [Move(m.kind, m.t0 - window.t0, m.t1 - window.t0, m.a, m.b, limits, ways.velocity) for m in moves]
+        )
+
+    before = check_motion(robot, plan.base_z, [from_zero(planned)] + others, model, limits)
     hits = [r for r in before["violations"] if r["constraint"] == "air_clearance" and r["doing"] == "lower"]
     assert hits and min(r["value"] for r in hits) < -0.05
 
     moves, entry = _best(ways, window, planned, others, plan, 0)
     assert entry["route"] is not None and entry["was"] == pytest.approx(min(r["value"] for r in hits), abs=0.01)
     assert entry["clearance"] >= AVOID_CLEARANCE
-    # The motion check, sampling from time 0, agrees; the way taken keeps off the part too.
-    after = check_motion(robot, plan.base_z, [AirMotion(moves)] + others, model, limits)
-    inside = [r for r in after["violations"] if window.t0 < r["time"] < window.t1]
-    assert inside == []
+    # The motion check agrees (AIR 1 stands wherever it was put: only AIR 0's rows and the pair's count); the
+    # way taken keeps off the part and within the limits too.
+    after = check_motion(robot, plan.base_z, [from_zero(moves)] + others, model, limits)
+    assert [r for r in after["violations"] if r["air"] == 0 or r["constraint"] == "air_clearance"] == []
     assert after["worst"]["air_clearance"] == pytest.approx(entry["clearance"], abs=limits.sample_travel)
-    # The reference at the closest instant: forward kinematics of both AIRs, every sphere pair.
-    t = np.linspace(window.t0, window.t1, 4001)
-    poses = AirMotion(moves).evaluate(t)[0]
-    radii = robot.spheres.radii
+    # The reference: forward kinematics of both AIRs every 5 ms, every sphere pair by a broadcast difference.
+    t = np.linspace(window.t0, window.t1, int((window.t1 - window.t0) / 0.005) + 1)
+    q = AirMotion(moves).evaluate(t)[0]
+    own = centers_of(robot, link_transforms(robot.chain, q[:, 3:], q[:, :3], np.full(len(t), plan.base_z[0])))
     other = sphere_centers(robot, blocker[:3], plan.base_z[1], blocker[3:])
-    least = min(
-        (
-            np.linalg.norm(sphere_centers(robot, p[:3], plan.base_z[0], p[3:])[:, None] - other, axis=-1)
-            - radii[:, None]
-            - radii
-        ).min()
-        for p in poses[::10]
-    )
+    radii = robot.spheres.radii
+    least = float((np.linalg.norm(own[:, :, None] - other, axis=-1) - radii[:, None] - radii).min())
     assert least >= AVOID_CLEARANCE - limits.sample_travel
-    # From the same last waypoint to the same first one, on time, within the limits.
+    assert least == pytest.approx(entry["clearance"], abs=limits.sample_travel)
+    # From the same last waypoint to the same first one, on time.
     np.testing.assert_array_equal(moves[0].a, window.a)
     np.testing.assert_allclose(moves[-1].b, window.b, atol=1e-12)
     assert moves[-1].t1 == pytest.approx(window.t1, abs=1e-9) and max(m.speedup for m in moves) <= 1 + 1e-9
@@ -189,8 +192,6 @@ def test_plan_solution_re_plans_the_transitions_the_check_finds_in_another_air(p
 
 def test_two_transitions_re_planned_together_clear_each_other_as_measured(patch_motion, ways, monkeypatch):
     from fpjax.planning import reroute as module
-    from fpjax.planning.validate import link_transforms
-    from fpjax.planning.validate import sphere_centers as centers_of
 
     monkeypatch.setattr(module, "PAIR_ROUTES", 6)  # 6 x 6 pairs: enough to weigh them, in CI's time
     part, _, plan, motions = patch_motion

@@ -10,9 +10,10 @@ ways off the last waypoint and onto the next first one (`TransitionPlanner.optio
 first, at most MAX_ROUTES. The first that keeps AVOID_CLEARANCE (more than the spheres travel between two
 samples) from every other AIR and needs no more time than the window gives, or than the transition needed
 already, is taken; where none of either AIR's is, the one that comes least close, if it is better. The
+conflicts still left are tried once more against the others' routes as they are then, and then the two
+AIRs' transitions together (`_together`: two AIRs leaving or coming down side by side at once, say). The
 poses at the waypoints, the layings and every other transition stay as they were, and the motion check
-measures the new motion like any other: transitions that two AIRs would have to re-plan together (both
-leaving side by side at once, say) stay reported.
+measures the new motion like any other; what no route clears stays reported.
 """
 
 from __future__ import annotations
@@ -85,11 +86,13 @@ def reroute(plan, part, rows: list[dict], ways: TransitionPlanner) -> tuple[obje
         if not left:
             break
         conflicts = left  # once more, against the others' routes as they are now
+    paired = set()
     for pair, lo, hi in left:
         # Neither AIR alone found a clear route: both transitions re-planned together.
         found = {x: w for x, w in reversed(list(_overlapping(spans, pieces, pair, lo, hi)))}  # each AIR's first
-        if len(found) < 2:
+        if len(found) < 2 or tuple(found.items()) in paired:
             continue
+        paired.add(tuple(found.items()))
         for x, w, chosen, entry in _together(ways, spans, pieces, motions, plan, *found.items()):
             pieces[x][w] = chosen
             before = report.get((x, w), {"was": entry["was"], "route": None, "tried": 0, **where(x, w)})

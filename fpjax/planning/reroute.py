@@ -36,7 +36,8 @@ def reroute(plan, part, rows: list[dict], ways: TransitionPlanner) -> tuple[obje
     `air_clearance` row of the motion check (`rows`: its violations) overlaps re-planned around the other
     AIRs (the module's docstring), and one dict per transition tried: {"air", "after", "before" (tool-path
     ids or None), "time" (s, its start), "was" and "clearance" (m, its least clearance from the other AIRs
-    before and after), "route" (off, on, wait: `TransitionPlanner.transition`'s), "tried"}. `ways` is the
+    before and, every re-plan done, after), "route" (off, on, wait: `TransitionPlanner.transition`'s; None:
+    kept), "tried", and "together" (the other AIR) where the two were re-planned together}. `ways` is the
     plan's TransitionPlanner (its robot, base heights and limits)."""
     from fpjax.plan_file import PlanMotion
 
@@ -99,6 +100,9 @@ def reroute(plan, part, rows: list[dict], ways: TransitionPlanner) -> tuple[obje
             route = entry["route"] or before["route"]
             report[(x, w)] = {**before, **entry, "was": before["was"], "route": route}
             report[(x, w)]["tried"] += before["tried"]
+    for (x, w), entry in report.items():  # as the motion now is: a later re-plan of another may have cleared it
+        others = [_joined(motions[y], pieces[y]) for y in range(len(motions)) if y != x]
+        entry["clearance"] = _clearance(ways, spans[x][w], others, plan, x)(pieces[x][w])
     moves = tuple(tuple(move_data(_joined(m, pieces[i]))) for i, m in enumerate(motions))
     return PlanMotion(plan.motion.limits, moves, plan.motion.layings), sorted(
         report.values(), key=lambda e: (e["time"], e["air"])
@@ -227,9 +231,9 @@ def _joined(motion: AirMotion, moves: list[list]) -> AirMotion:
     return AirMotion(sorted(got, key=lambda p: (p.t0, p.t1)))
 
 
-def _best(ways: TransitionPlanner, window: Window, current: list, others: list, plan, air: int):
-    """(the moves chosen, its report entry) for one transition whose moves are `current`, against the other
-    AIRs' motions `others`; None when the transition as it is keeps clear of them (at least 0 m)."""
+def _clearance(ways: TransitionPlanner, window: Window, others: list, plan, air: int):
+    """A function of a transition's moves: m, their least clearance from the other AIRs' motions `others`
+    (every one but `air`, in order), every `sample_time` s over the window."""
     order = [air] + [y for y in range(len(plan.airs)) if y != air]
     base_z, radii, step = np.asarray(plan.base_z)[order], ways.robot.spheres.radii, ways.limits.sample_time
     seen = {}  # the other AIRs' spheres [K, n - 1, S, 3], by the window's end: they do not change here
@@ -241,6 +245,14 @@ def _best(ways: TransitionPlanner, window: Window, current: list, others: list, 
             seen[end] = motion_states(ways.robot, base_z[1:], others, t)[0]
         own = motion_states(ways.robot, base_z[:1], [AirMotion(sorted(moves, key=lambda p: (p.t0, p.t1)))], t)[0][:, 0]
         return least_gap(own, seen[end], radii)
+
+    return clearance
+
+
+def _best(ways: TransitionPlanner, window: Window, current: list, others: list, plan, air: int):
+    """(the moves chosen, its report entry) for one transition whose moves are `current`, against the other
+    AIRs' motions `others`; None when the transition as it is keeps clear of them (at least 0 m)."""
+    clearance = _clearance(ways, window, others, plan, air)
 
     was = clearance(current)
     if was >= 0.0:

@@ -65,8 +65,9 @@ class Exits:
     allows (base.BasePlacer.place's accept test): joints that a laying can follow (`layable`), a clear way
     onto its first waypoint and off its last one (transitions.TransitionPlanner.way_off: where a transition
     arrives and leaves) and, when `timed`, a laying within the joints' velocity and acceleration limits
-    (laying.LayingPlanner.peaks; stage2.plan_solution asks it once the motion check finds one too fast). `ways` and `follower` are the ones that plan the motion afterwards (their results
-    kept for it: transitions.plan_motion)."""
+    (laying.LayingPlanner.peaks; stage2.plan_solution asks it once the motion check finds one too fast).
+    `ways` and `follower` are the ones that plan the motion afterwards (their results kept for it:
+    transitions.plan_motion)."""
 
     ways: TransitionPlanner  # on the plan's AIRs' base heights (`base_heights`)
     follower: LayingPlanner

@@ -18,6 +18,8 @@ measures the new motion like any other; what no route clears stays reported.
 
 from __future__ import annotations
 
+from itertools import islice
+
 import numpy as np
 
 from fpjax.planning.motion import AirMotion, move_data
@@ -139,7 +141,7 @@ def _together(ways: TransitionPlanner, spans, pieces, motions, plan, a, b) -> li
     radii, step, n = ways.robot.spheres.radii, ways.limits.sample_time, len(motions)
     ends = [w.t1 if w.t1 is not None else max(p.t1 for p in pieces[x][j]) for x, j in (a, b) for w in [spans[x][j]]]
     lo, hi = min(spans[a[0]][a[1]].t0, spans[b[0]][b[1]].t0), max(ends)
-    t = np.linspace(lo, hi, max(int(np.ceil((hi - lo) / step)) + 1, 2))
+    t = _grid(lo, hi, step)
     rest = [k for k in range(n) if k not in (a[0], b[0])]
     fixed = (
         motion_states(ways.robot, np.asarray(plan.base_z)[rest], [_joined(motions[k], pieces[k]) for k in rest], t)[0]
@@ -152,15 +154,8 @@ def _together(ways: TransitionPlanner, spans, pieces, motions, plan, a, b) -> li
 
     options = []
     for x, j in (a, b):
-        window, current = spans[x][j], pieces[x][j]
-        short = max(m.speedup for m in current)
-        routes = [(None, current)]
-        for route in _routes(ways, window):
-            if len(routes) >= PAIR_ROUTES:
-                break
-            moves = ways.transition(window, *route)
-            if moves and max(m.speedup for m in moves) <= short + 1e-12 and not _same(moves, current):
-                routes.append((route, moves))
+        current = pieces[x][j]
+        routes = [(None, current)] + list(islice(_alternatives(ways, spans[x][j], current), PAIR_ROUTES - 1))
         got = []
         for route, moves in routes:
             trial = [moves if k == j else ps for k, ps in enumerate(pieces[x])]
@@ -240,7 +235,7 @@ def _clearance(ways: TransitionPlanner, window: Window, others: list, plan, air:
 
     def clearance(moves) -> float:
         end = window.t1 if window.t1 is not None else max(p.t1 for p in moves)
-        t = np.linspace(window.t0, end, max(int(np.ceil((end - window.t0) / step)) + 1, 2))
+        t = _grid(window.t0, end, step)
         if end not in seen:
             seen[end] = motion_states(ways.robot, base_z[1:], others, t)[0]
         own = motion_states(ways.robot, base_z[:1], [AirMotion(sorted(moves, key=lambda p: (p.t0, p.t1)))], t)[0][:, 0]
@@ -257,18 +252,12 @@ def _best(ways: TransitionPlanner, window: Window, current: list, others: list, 
     was = clearance(current)
     if was >= 0.0:
         return None
-    short = max((m.speedup for m in current), default=1.0)
     best, best_clearance, tried, route = None, was, 1, None
-    for off, on, wait in _routes(ways, window):
-        if tried >= MAX_ROUTES:
-            break
-        moves = ways.transition(window, off, on, wait)
-        if not moves or max(m.speedup for m in moves) > short + 1e-12 or _same(moves, current):
-            continue
+    for alternative, moves in islice(_alternatives(ways, window, current), MAX_ROUTES - 1):
         tried += 1
         got = clearance(moves)
         if got > best_clearance:
-            best, best_clearance, route = moves, got, (off, on, wait)
+            best, best_clearance, route = moves, got, alternative
         if got >= AVOID_CLEARANCE:
             break
     entry = {"was": was, "clearance": best_clearance, "route": route, "tried": tried}
@@ -285,6 +274,21 @@ def _routes(ways: TransitionPlanner, window: Window):
     pairs = sorted(((f, o) for f in range(n_off) for o in range(n_on) if f or o), key=lambda p: (p[0] + p[1], p))
     for f, o in pairs:
         yield from ((f, o, w) for w in waits)
+
+
+def _alternatives(ways: TransitionPlanner, window: Window, current: list):
+    """((off, on, wait), moves) of the routes other than `current` (a transition's moves) in `_routes`' order,
+    those that apply and need no more time than `current` does."""
+    short = max((m.speedup for m in current), default=1.0)
+    for route in _routes(ways, window):
+        moves = ways.transition(window, *route)
+        if moves and max(m.speedup for m in moves) <= short + 1e-12 and not _same(moves, current):
+            yield route, moves
+
+
+def _grid(lo: float, hi: float, step: float) -> np.ndarray:
+    """[K] s: lo to hi at most `step` apart."""
+    return np.linspace(lo, hi, max(int(np.ceil((hi - lo) / step)) + 1, 2))
 
 
 def _same(a: list, b: list) -> bool:

@@ -118,12 +118,18 @@ class Surface:
         """[P]: the exact distance from each point [P, 3] to the surface (negative inside a solid)."""
         return self.clearances(points, np.zeros(len(points)), exact_all=True)
 
-    def clearances(self, points: np.ndarray, radii: np.ndarray, exact_all: bool = False) -> np.ndarray:
+    def clearances(
+        self, points: np.ndarray, radii: np.ndarray, exact_all: bool = False, below: float | None = None
+    ) -> np.ndarray:
         """[P]: distance from each point [P, 3] to the surface minus its radius [P], exact wherever it
         is negative and at the smallest one; elsewhere (points certainly clear, and farther than the
-        closest one) a lower bound that is still above both. `exact_all`: exact everywhere."""
+        closest one) a lower bound that is still above both. `exact_all`: exact everywhere. `below` (m):
+        [P] min(clearance, below) instead, exact: only what lies below it is measured (far fewer points
+        near the surface than near the closest one)."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+        if below is not None and not exact_all:
+            return self._below(points, radii, float(below))
         nearest, _ = self._vertex_tree.query(points)
         upper = nearest - radii
         lower = upper - self.longest_edge
@@ -140,6 +146,31 @@ class Surface:
         if len(idx):
             exact = self._exact(points[idx], nearest[idx])
             out[idx] = np.where(inside[idx], -exact, exact) - radii[idx]
+        return out
+
+    def _below(self, points: np.ndarray, radii: np.ndarray, below: float) -> np.ndarray:
+        """`clearances(points, radii, below=below)`: a point with no vertex within below + its radius +
+        the longest edge is at least `below` clear, and the k-d tree stops looking there."""
+        out = np.full(len(points), below)
+        if not len(points):
+            return out
+        reach = below + float(radii.max()) + self.longest_edge
+        nearest, _ = self._vertex_tree.query(points, distance_upper_bound=max(reach, 0.0))
+        inside = np.zeros(len(points), bool)
+        if self.solid:
+            box = np.all((points >= self.mesh.bounds[0]) & (points <= self.mesh.bounds[1]), axis=1)
+            if box.any():
+                inside[box] = self.mesh.contains(points[box])
+        near = np.isfinite(nearest)
+        need = inside | (near & (nearest - radii - self.longest_edge < below))
+        idx = np.flatnonzero(need)
+        if len(idx):
+            bound = nearest[idx]
+            deep = ~near[idx]  # inside a solid, with no vertex within reach: its nearest one bounds it
+            if deep.any():
+                bound[deep] = self._vertex_tree.query(points[idx[deep]])[0]
+            exact = self._exact(points[idx], bound)
+            out[idx] = np.minimum(np.where(inside[idx], -exact, exact) - radii[idx], below)
         return out
 
     def _exact(self, points: np.ndarray, bound: np.ndarray) -> np.ndarray:

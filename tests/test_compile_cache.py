@@ -60,3 +60,53 @@ def test_compile_timer_counts_a_cached_program_once(tmp_path):
         assert out.returncode == 0, out.stderr[-2000:]
         compiles, seconds, wall = out.stdout.split()
         assert int(compiles) == 3 and 0.0 < float(seconds) <= float(wall)
+
+
+TRACED = """
+import sys, jax, jax.numpy as jnp, numpy as np
+from fpjax.compile_cache import Traced, enable, traced_folder
+enable()
+traces = []
+def f(x, p):
+    traces.append(1)  # runs only while f is traced
+    return {"y": jnp.sin(x) * p[0], "z": (x.sum(), p[1] + 1)}
+g = Traced(f, sys.argv[1])
+out = g(np.arange(4.0), (2.0, jnp.int32(3)))
+inner = jax.jit(lambda x: g(x, (2.0, jnp.int32(3)))["y"])(np.arange(4.0))  # inside a trace: traced into it
+folder = traced_folder()
+print(len(traces), np.asarray(out["y"]).tobytes().hex(), float(out["z"][0]), int(out["z"][1]),
+      bool(np.array_equal(inner, out["y"])), len(list(folder.iterdir())) if folder else -1)
+"""
+
+
+def traced(env_extra, key="a"):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **env_extra}
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", TRACED, key], env=env, capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout.split()
+
+
+def test_a_traced_program_is_read_back_by_the_next_process(tmp_path):
+    env = {"FPJAX_COMPILATION_CACHE": str(tmp_path / "cache")}
+    first = traced(env)
+    assert first[0] == "2" and first[2:] == ["6.0", "4", "True", "1"]  # traced to export it, and inside the jit
+    second = traced(env)
+    assert second[0] == "1" and second[1:] == first[1:]  # only inside the jit: the same numbers, bit for bit
+    other = traced(env, key="b")  # another key is another program
+    assert other[0] == "2" and other[1] == first[1] and other[-1] == "2"
+
+
+def test_a_torn_traced_file_is_traced_again_and_replaced(tmp_path):
+    env = {"FPJAX_COMPILATION_CACHE": str(tmp_path / "cache")}
+    first = traced(env)
+    (kept,) = (tmp_path / "cache-traced").iterdir()
+    kept.write_bytes(kept.read_bytes()[:100])
+    assert traced(env)[:2] == first[:2]  # traced again, the same numbers
+    assert traced(env)[0] == "1"  # and read back from the file written in its place
+
+
+def test_traced_programs_run_with_the_cache_off(tmp_path):
+    off = traced({"FPJAX_COMPILATION_CACHE": "off", "XDG_CACHE_HOME": str(tmp_path)})
+    on = traced({"FPJAX_COMPILATION_CACHE": str(tmp_path / "cache")})
+    assert off[0] == "2" and off[-1] == "-1" and off[1:-1] == on[1:-1]  # nothing kept; the same numbers

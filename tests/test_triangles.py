@@ -47,19 +47,41 @@ def test_surface_distances_equal_trimesh_on_the_dome(dome_part):
     np.testing.assert_allclose(surface.distances(points), expected, atol=1e-12)
 
 
-def test_clearances_are_exact_where_they_matter_and_bounds_elsewhere(dome_part):
-    _, mesh = dome_part
-    rng = np.random.default_rng(1)
+def spheres_about(mesh, seed: int):
+    """600 random spheres (centres [600, 3], radii [600]) about the dome, the exact clearances of their surface."""
+    rng = np.random.default_rng(seed)
     points = rng.uniform([-1.0, -1.0, 0.3], [1.0, 1.0, 1.6], (600, 3))
     radii = rng.uniform(0.02, 0.15, 600)
     surface = Surface.from_mesh(mesh)
-    exact = surface.distances(points) - radii
+    return surface, points, radii, surface.distances(points) - radii
+
+
+def test_clearances_are_exact_where_they_matter_and_bounds_elsewhere(dome_part):
+    surface, points, radii, exact = spheres_about(dome_part[1], 1)
     got = surface.clearances(points, radii)
     touching = exact < 0
     assert touching.any() and (~touching).any()
     np.testing.assert_allclose(got[touching], exact[touching], atol=1e-12)  # every negative one exact
     assert got.min() == pytest.approx(exact.min(), abs=1e-12)  # and the closest of all
     assert np.all(got <= exact + 1e-12) and np.all(got[~touching] > 0)  # elsewhere a lower bound, still clear
+
+
+@pytest.mark.parametrize("below", [0.0, 0.01, 0.1])
+def test_clearances_below_a_bound_are_exact_up_to_it(dome_part, below):
+    # What a transition's way off needs (is it CLEARANCE clear, and if not how close): min(clearance,
+    # below), exact, with only the points near the surface measured.
+    surface, points, radii, exact = spheres_about(dome_part[1], 2)
+    got = surface.clearances(points, radii, below=below)
+    assert (exact < below).any() and (exact > below).any()
+    np.testing.assert_array_equal(got, np.minimum(exact, below))
+
+
+def test_clearances_below_a_bound_inside_a_solid():
+    # The cube's centre is 0.5 m from every face, far beyond the vertices the bounded search looks at.
+    surface = Surface.from_mesh(trimesh.creation.box(extents=(1.0, 1.0, 1.0)))
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.45], [0.0, 0.0, 0.8], [0.0, 0.0, 0.52]])
+    got = surface.clearances(points, [0.01, 0.02, 0.1, 0.01], below=0.01)
+    np.testing.assert_allclose(got, [-0.51, -0.07, 0.01, 0.01], atol=1e-12)
 
 
 def test_a_watertight_mesh_is_a_solid():

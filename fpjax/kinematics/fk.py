@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fpjax.compile_cache import Traced, fingerprint
 from fpjax.kinematics.chain import Chain
 from fpjax.kinematics.transforms import axis_angle
 
@@ -55,7 +56,7 @@ def rest_transforms(chain: Chain) -> np.ndarray:
     when first asked inside a jitted function: op by op it compiled some 45 small programs, a second
     of a cold start)."""
     with jax.ensure_compile_time_eval():
-        return np.asarray(jax.jit(partial(link_transforms, chain))(np.zeros(chain.dof)))
+        return np.asarray(Traced(partial(link_transforms, chain), f"rest {fingerprint(chain)}")(np.zeros(chain.dof)))
 
 
 def roller_frame(chain: Chain, q, root=None):

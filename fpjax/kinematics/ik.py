@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fpjax.compile_cache import Traced
 from fpjax.kinematics.fk import link_transforms
 
 STARTS = 32  # lanes of the numerical solver per waypoint and pitch (`_starts`)
@@ -42,7 +43,8 @@ def bend_slack(q, lower, upper, xp=jnp):
     return xp.where(inside, xp.min(xp.minimum(q - lower, upper - q)[..., list(BENDS)], axis=-1), -xp.inf)
 
 
-_fk = jax.jit(link_transforms)  # the chain is an argument (a pytree): one program a topology and shape
+_fk = Traced(link_transforms, "fpjax.kinematics.ik._fk")  # the chain is an argument (a pytree): one program a
+# topology and shape
 
 
 def closed_form_fits(arm) -> bool:
@@ -243,8 +245,7 @@ def _lm(chain, q, target, iterations: int):
     return q, jnp.max(jnp.abs(step_of(q, target)[0]))
 
 
-@jax.jit
-def _numerical(chain, starts, links, frames, pitches):
+def _numerical_solve(chain, starts, links, frames, pitches):
     """The chain's arrays, starts [S, 6] and links (the shoulder's and the wrist's index) are arguments: one
     compiled solver serves every arm of the same topology. frames [B, M, 3, 3], pitches [P] -> ([B, M, P,
     S, 6] rad, NaN where unconverged; [B, M, P, S] m the wrist's distance from the shoulder). Every lane
@@ -259,3 +260,6 @@ def _numerical(chain, starts, links, frames, pitches):
     start, _ = _from_starts(chain, jnp.asarray(starts), targets, mid)
     q, err, distance = _follow(chain, start, targets, mid, wrist_distance)
     return jnp.where((err < TOLERANCE)[..., None], _wrap(q), jnp.nan), distance
+
+
+_numerical = Traced(_numerical_solve, "fpjax.kinematics.ik._numerical")

@@ -27,6 +27,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator, make_interp_spline
 from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
+from fpjax.compile_cache import Traced, fingerprint
 from fpjax.kinematics.fk import roller_frame
 from fpjax.planning.motion import DEFAULT_MOTION, Laying, MotionLimits, coordinate_limits
 from fpjax.planning.validate import link_transforms
@@ -300,10 +301,11 @@ class LayingPlanner:
     def __init__(self, robot, limits: MotionLimits = DEFAULT_MOTION):
         self.robot, self.limits = robot, limits
         self._velocity, self._acceleration, _ = coordinate_limits(limits, robot.joint_velocity(limits.joint_velocity))
+        chain = fingerprint(robot.chain)  # what the programs hold besides this module's constants
         core = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT, max_step=MAX_STEP)
-        self._solve = jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, None, None)))
+        self._solve = Traced(jax.vmap(core, in_axes=(0, 0, 0, 0, None, None)), f"laying.pose_ik {chain}")
         loose = partial(pose_ik, robot.chain, weight=ORIENTATION_WEIGHT * LOOSE, max_step=MAX_STEP)
-        self._solve_loose = jax.jit(jax.vmap(loose, in_axes=(0, 0, 0, 0, None, None)))
+        self._solve_loose = Traced(jax.vmap(loose, in_axes=(0, 0, 0, 0, None, None)), f"laying.loose {chain}")
 
     def knots(self, visits, base_z: float, waypoints, normals, batch: int = BATCH):
         """One AIR's visits [(k, times [M], poses [M, 9])] (motion.air_visits, every waypoint of each

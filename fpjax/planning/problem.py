@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fpjax.compile_cache import Traced
 from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.reach import REACH_FRACTION, ArmReach, arc_frames, wrist_range
 from fpjax.kinematics.robots import ARM_DOF, Robot
@@ -296,6 +297,14 @@ def problem_key(problem: StepProblem) -> tuple:
     return digest.hexdigest(), problem.limits, float(problem.scene.floor_z), problem.scene.obstacle_field is None
 
 
+def _function_name(fn) -> str:
+    """fn's module, name and bound arguments (a partial's), as a `Traced` key: the arguments are plain values
+    and frozen configurations, whose reprs say all they hold."""
+    if isinstance(fn, partial):
+        return f"{_function_name(fn.func)} {fn.args!r} {sorted(fn.keywords.items())!r}"
+    return f"{fn.__module__}.{fn.__qualname__}"
+
+
 def _function_key(fn):
     if isinstance(fn, partial):
         return fn.func, fn.args, tuple(sorted(fn.keywords.items()))
@@ -330,7 +339,7 @@ def jit_with_fields(problem: StepProblem, fn):
             return fn(view.with_fields(fields), *args)
 
         kernel.__name__ = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__", "kernel")
-        compiled = jax.jit(kernel)
+        compiled = Traced(kernel, f"{_function_name(fn)} {key[1]}")
         _kernels[key] = compiled
         while len(_kernels) > KERNELS_KEPT:
             _kernels.popitem(last=False)

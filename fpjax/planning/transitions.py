@@ -23,9 +23,9 @@ import heapq
 from dataclasses import dataclass
 from functools import partial
 
-import jax
 import numpy as np
 
+from fpjax.compile_cache import Traced, fingerprint
 from fpjax.kinematics.fk import link_transforms, roller_frame
 from fpjax.kinematics.spheres import self_clearances, world_centers
 from fpjax.planning.laying import LayingPlanner, pose_ik
@@ -57,8 +57,9 @@ class Offsetter:
 
     def __init__(self, robot):
         self.robot = robot
-        self._core = jax.jit(partial(pose_ik, robot.chain, iterations=IK_ITERATIONS))
-        self._frame = jax.jit(partial(roller_frame, robot.chain))
+        chain = fingerprint(robot.chain)
+        self._core = Traced(partial(pose_ik, robot.chain, iterations=IK_ITERATIONS), f"offset.pose_ik {chain}")
+        self._frame = Traced(partial(roller_frame, robot.chain), f"offset.roller_frame {chain}")
 
     def __call__(self, q, yaw: float, shift_world) -> np.ndarray | None:
         """q [6] rad on a base turned by yaw; shift_world [3] m. None when no pose within the limits does it."""
@@ -312,7 +313,8 @@ class TransitionPlanner:
     def _gaps(self, pose, knots, air: int) -> tuple[float, float]:
         """m: along the straight moves through `knots` from `pose`, sampled so that no joint turns more than
         SAMPLE_TURN between two samples, the least clearance from the part of the spheres that must keep off
-        it (not the base's; not the roller's during the retract), and the arm's least self-clearance."""
+        it (not the base's; not the roller's during the retract) up to CLEARANCE (min(clearance, CLEARANCE):
+        all that `_is_clear` and the least unclear way need), and the arm's least self-clearance."""
         names = np.array(self.robot.spheres.link_names)
         radii, part, arm, a = self.robot.spheres.radii, [], [np.inf], pose
         for kind, b in knots:
@@ -321,7 +323,8 @@ class TransitionPlanner:
             tf = numpy_transforms(self.robot.chain, c[:, 3:], c[:, :3], np.full(len(c), self.base_z[air]))
             centers = sphere_centers(self.robot, tf)
             held = (names != "base_top") & ((names != "roller") | (kind not in ON_PART))
-            part.append(self.surface.clearances(centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))).min())
+            points, r = centers[:, held].reshape(-1, 3), np.tile(radii[held], len(c))
+            part.append(self.surface.clearances(points, r, below=CLEARANCE).min())
             own = least_self_clearance(self.robot, centers)
             if own is not None:
                 arm.append(float(own.min()))

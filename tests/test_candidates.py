@@ -77,6 +77,26 @@ def test_a_batch_gives_what_each_candidate_gives_alone(ring):
         np.testing.assert_allclose(alone.violation[0], got.violation[i], rtol=0, atol=1e-12)
 
 
+def test_a_large_batch_is_checked_in_calls_of_a_chunk_each(ring):
+    # On a CPU at most 8 candidates a call (a call of 64 cost 12 of 8): a checker of chunks of 4 checks
+    # the ring's 16 in four calls, each padded to the bucket of 8, and gives what the default's two give.
+    import copy
+
+    from fpjax.planning.candidates import CPU_CHUNK
+
+    _, planner, bases, params, got = ring
+    assert planner.checker.chunk == CPU_CHUNK == 8 and len(bases) == 16
+    checker, calls = copy.copy(planner.checker), []
+    kernel = checker._kernel
+    checker._kernel = lambda b, *args: calls.append(len(b)) or kernel(b, *args)
+    checker.chunk = 4
+    w, nm, d = planner.path_arrays(TOOLPATH)
+    split = checker(bases, np.zeros(6), w, nm, d, params)
+    assert calls == [8, 8, 8, 8]
+    for a, b in zip(split, got):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
 def test_an_air_standing_on_a_waypoint_stops_every_chain_there(ring):
     _, planner, bases, params, got = ring
     w, nm, d = planner.path_arrays(TOOLPATH)
@@ -223,18 +243,24 @@ def test_nearest_bases_are_checked_first_and_the_rest_only_when_none_lays_the_to
     got, n = _nearest_first(fake_check(complete), bases, np.zeros(3), first=8)
     assert calls == [6] and n == 6 and picked(got) == 4
     assert picked(fake_check(complete)(bases)) == 4  # what checking all 16 at once picks
-    # None of the six does: the other ten in a second call, merged in the bases' order.
+    # None of the six does: the six turned ones next (the four farther do not fit beside them in eight),
+    # merged in the bases' order; the four farthest are not checked.
     calls.clear()
     complete = {7: 0.2, 14: 0.1}
     got, n = _nearest_first(fake_check(complete), bases, np.zeros(3), first=8)
-    assert calls == [6, 10] and n == 16 and picked(got) == 7
+    assert calls == [6, 6] and n == 12 and picked(got) == 7
+    np.testing.assert_array_equal(got.x[:, 0, :3], bases[:12])
+    # None lays it: every one checked, merged in the bases' order, as checking all 16 at once gives them.
+    calls.clear()
+    got, n = _nearest_first(fake_check({15: 0.4}), bases, np.zeros(3), first=8)
+    assert calls == [6, 6, 4] and n == 16 and picked(got) == 15
     np.testing.assert_array_equal(got.x[:, 0, :3], bases)
-    np.testing.assert_array_equal(got.cost, fake_check(complete)(bases).cost)
+    np.testing.assert_array_equal(got.cost, fake_check({15: 0.4})(bases).cost)
     # A tie is never split: room for four takes the six of least motion; room for all of them, one call.
     calls.clear()
     _nearest_first(fake_check({}), bases, np.zeros(3), first=4)
     _nearest_first(fake_check({}), bases, np.zeros(3), first=16)
-    assert calls == [6, 10, 16]
+    assert calls == [6, 6, 4, 16]
 
 
 def test_a_plan_that_fails_the_accept_test_gives_way_to_one_that_passes(ring):

@@ -4,7 +4,7 @@ For an arm the closed-form inverse kinematics fits, candidate bases are first ch
 tool-path in batched calls (planning/candidates.py), first success wins:
 a. the previous base pose alone (no base motion), at three compactions;
 b. (mobile) `local_bases` around the previous base and the ring of `ring_guesses` around the tool-path,
-   nearest first (`_nearest_first`): of those that lay the whole tool-path, the least base motion of
+   nearest first, a few at a time (`_nearest_first`): of those that lay the whole tool-path, the least base motion of
    Eq. 14, then the smallest joint change along it; then the bases between that one and the previous one
    (`shorter`), in one call.
    When none lays it: the two that lay the most, moved `shifts` away from and towards the first waypoint
@@ -603,29 +603,36 @@ def complete_chains(got: PathCheck) -> np.ndarray:
 
 
 def nearest_groups(distance, first: int) -> list[np.ndarray]:
-    """Candidates by ascending `distance` [C] in at most two groups of indices (each ascending): as many of
-    the nearest as fit in `first`, ties kept together (at least the nearest tie), then all the others.
-    Checked group by group, first success wins, they try the candidates in the order one sorted list
-    would, a call for the nearest few before one for the many."""
-    levels = np.unique(distance)  # ascending
-    fits = levels[np.searchsorted(np.sort(distance), levels, side="right") <= first]
-    near = distance <= (fits[-1] if len(fits) else levels[0])
-    return [np.flatnonzero(near)] + ([np.flatnonzero(~near)] if not near.all() else [])
+    """Candidates by ascending `distance` [C] in groups of indices (each ascending) of at most `first`
+    candidates, the nearest first, ties kept together (a tie of more than `first` is one group). Checked
+    group by group, first success wins, they try the candidates in the order one sorted list would, a few
+    at a time: on this CPU a call for 64 candidates took 13 times one for 8 (the batched check's buckets)."""
+    order = np.argsort(distance, kind="stable")
+    _, starts = np.unique(np.asarray(distance)[order], return_index=True)  # where each tie begins
+    groups, current = [], []
+    for begin, end in zip(starts, [*starts[1:], len(order)]):
+        if current and len(current) + end - begin > first:
+            groups.append(np.sort(current))
+            current = []
+        current += list(order[begin:end])
+    return groups + ([np.sort(current)] if current else [])
 
 
 def _nearest_first(check, bases, base_prev, first: int) -> tuple[PathCheck, int]:
     """`check(bases)` for candidates [C, 3] by `nearest_groups` of their base motion (Eq. 14 to 1 mm, as
-    `_least_motion` ranks them): the others are checked only when none of the nearest lays the whole
-    tool-path. Every other candidate moves the base farther, so the first call's pick by `_least_motion` is
-    the one all C would give. Returns the PathCheck of the candidates checked (only the first ones, or all
-    C in `bases`' order) and how many were checked."""
+    `_least_motion` ranks them), group by group until one lays the whole tool-path. Every later candidate
+    moves the base farther, so the pick by `_least_motion` from the groups checked is the one all C would
+    give. Returns the PathCheck of the candidates checked (all C when none lays it), in `bases`' order, and
+    how many were checked."""
     groups = nearest_groups(np.round(base_motion(bases, base_prev), 3), first)
-    got = check(bases[groups[0]])
-    if len(groups) == 1 or complete_chains(got).any():
-        return got, len(groups[0])
-    rest = check(bases[groups[1]])
-    order = np.argsort(np.concatenate(groups), kind="stable")
-    return PathCheck(*(np.concatenate([a, b])[order] for a, b in zip(got, rest))), len(bases)
+    checked, parts = [], []
+    for group in groups:
+        parts.append(check(bases[group]))
+        checked.append(group)
+        if complete_chains(parts[-1]).any():
+            break
+    order = np.argsort(np.concatenate(checked), kind="stable")
+    return PathCheck(*(np.concatenate(a)[order] for a in zip(*parts))), len(order)
 
 
 def _least_motion(got: PathCheck, base_prev) -> int | None:

@@ -55,6 +55,13 @@ class PathCheckConfig:
     # An arm without the closed form checked in batch too, by its numerical branches (`roller_joints`); off,
     # the planner places it by the serial search alone (docs/model.md weighs the two).
     numerical: bool = False
+    # Candidates per call at most: more are checked in calls of this many. None: CPU_CHUNK on a CPU (a call
+    # of 64 took 12 times one of 8 on the 2-core development machine), ACCELERATOR_CHUNK on a GPU.
+    chunk: int | None = None
+
+
+CPU_CHUNK = 8
+ACCELERATOR_CHUNK = 1024
 
 
 class PathCheck(NamedTuple):
@@ -197,6 +204,8 @@ class PathChecker:
     def __init__(self, problem: StepProblem, reach_count: int, config: PathCheckConfig = PathCheckConfig()):
         self.problem, self.reach_count, self.config = problem, reach_count, config
         self._kernel = jit_with_fields(problem, partial(check_paths, config=config))
+        default = CPU_CHUNK if jax.default_backend() == "cpu" else ACCELERATOR_CHUNK
+        self.chunk = config.chunk or default
 
     @staticmethod
     def bucket(count: int) -> int:
@@ -239,11 +248,15 @@ class PathChecker:
         q_prev [6] before it, base_top's height and the other AIRs as `params` has them (its waypoint, joint
         and base fields are ignored; `others` [O, 3] for every waypoint, or [M, O, 3] a set per waypoint),
         the roller at 1 or 3 compactions (`DEFORMATIONS`; 3 triples the work): PathCheck with C rows and M
-        waypoints."""
+        waypoints. At most `chunk` candidates a call, each call's padded to its bucket."""
         bases = np.asarray(bases, np.float64).reshape(-1, N_BASE)
-        c, m = len(bases), len(waypoints)
-        padded = np.concatenate([bases, np.repeat(bases[:1], self.bucket(c) - c, axis=0)])
-        got = self._kernel(
-            jnp.asarray(padded), *self.arguments(q_prev, waypoints, normals, directions, params, compactions)
-        )
-        return PathCheck(*(np.asarray(a)[:c] for a in got[:3]), *(np.asarray(a)[:c, :m] for a in got[3:]))
+        m = len(waypoints)
+        arguments = self.arguments(q_prev, waypoints, normals, directions, params, compactions)
+        parts = []
+        for start in range(0, len(bases), self.chunk):
+            chunk = bases[start : start + self.chunk]
+            c = len(chunk)
+            padded = np.concatenate([chunk, np.repeat(chunk[:1], self.bucket(c) - c, axis=0)])
+            got = self._kernel(jnp.asarray(padded), *arguments)
+            parts.append([np.asarray(a)[:c] for a in got[:3]] + [np.asarray(a)[:c, :m] for a in got[3:]])
+        return PathCheck(*(np.concatenate(a) for a in zip(*parts)))

@@ -27,8 +27,8 @@ class PlacementConfig:
     local_steps: tuple[float, ...] = (0.1, 0.2, 0.35, 0.5)  # m: `local_bases` moves the base this far
     local_bearings_deg: tuple[float, ...] = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)  # from towards the path
     local_turn: float = 0.3  # rad: `local_bases` also turns the base this much towards the tool-path
-    nearest_first: int = 8  # the batched candidates of least base motion checked first (ties together), the rest
-    # only when none of them lays the tool-path
+    nearest_first: int = 8  # the batched candidates are checked this many at a time (ties together), least base
+    # motion first, the next ones only when none of them lays the tool-path
     shorter: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 0.9)  # fractions of the chosen move tried first
     shifts: tuple[float, ...] = (0.1, -0.1, 0.2, -0.2)  # m: a base moved away from (+) the waypoint it fails
     far_scales: tuple[float, ...] = (1.3, 1.5)  # the ring again farther out (times the stand-off), when the

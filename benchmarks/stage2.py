@@ -21,6 +21,7 @@ PART --airs 2` does) and its chosen solution is planned.
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import jax
@@ -161,13 +162,18 @@ def candidate_rates(planner: Planner, result, sizes) -> None:
         f"  one at a time: batched kernel at batch 1 {1 / t_one:8.1f} /s; serial solver (first waypoint, solve_path) "
         f"{1 / t_serial:6.1f} /s ({len(w) / t_serial:7.1f} waypoints/s)"
     )
+    default = planner.checker.chunk
     for n in sizes:
         b = bases(n)
-        t = timed(lambda b=b: planner.checker(b, q_prev, w, nm, d, params))
-        print(
-            f"  batch {n:5d}: {n / t:9.1f} checks/s, {n * len(w) / t:10.1f} waypoints/s; "
-            f"x{(n / t) * t_one:6.1f} one at a time, x{(n / t) * t_serial:7.1f} the serial solver"
-        )
+        for chunk in sorted({n, min(n, default)}, reverse=True):  # one call of n; the planner's calls of `chunk`
+            checker = copy.copy(planner.checker)
+            checker.chunk = chunk
+            t = timed(lambda b=b, checker=checker: checker(b, q_prev, w, nm, d, params))
+            how = "one call" if chunk == n else f"calls of {chunk} (the planner's)"
+            print(
+                f"  batch {n:5d} in {how}: {n / t:9.1f} checks/s, {n * len(w) / t:10.1f} waypoints/s; "
+                f"x{(n / t) * t_one:6.1f} one at a time, x{(n / t) * t_serial:7.1f} the serial solver"
+            )
 
 
 def slsqp_solver(planner: Planner):

@@ -37,7 +37,7 @@ def enable() -> str | None:
 
 
 # Traced programs kept too: JAX's cache above saves the compile, but every process still traces and
-# lowers each program to find its key (check_paths' three shapes, 5 s of a compiled dome plan). A
+# lowers each program to find its key (docs/model.md weighs what that cost Stage 2). A
 # `Traced` function keeps its programs exported (jax.export) beside JAX's cache folder, and a later
 # process with the same code, settings and shapes reads them back instead of tracing them.
 FORMAT = 1  # of the files below: a change makes every old one a miss

@@ -43,8 +43,8 @@ def bend_slack(q, lower, upper, xp=jnp):
     return xp.where(inside, xp.min(xp.minimum(q - lower, upper - q)[..., list(BENDS)], axis=-1), -xp.inf)
 
 
-_fk = Traced(link_transforms, "fpjax.kinematics.ik._fk")  # the chain is an argument (a pytree): one program a
-# topology and shape
+# The chain is an argument (a pytree): one program a topology and shape.
+_fk = Traced(link_transforms, "fpjax.kinematics.ik._fk")
 
 
 def closed_form_fits(arm) -> bool:

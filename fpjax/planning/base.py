@@ -606,7 +606,7 @@ def nearest_groups(distance, first: int) -> list[np.ndarray]:
     """Candidates by ascending `distance` [C] in groups of indices (each ascending) of at most `first`
     candidates, the nearest first, ties kept together (a tie of more than `first` is one group). Checked
     group by group, first success wins, they try the candidates in the order one sorted list would, a few
-    at a time: on this CPU a call for 64 candidates took 13 times one for 8 (the batched check's buckets)."""
+    at a time."""
     order = np.argsort(distance, kind="stable")
     _, starts = np.unique(np.asarray(distance)[order], return_index=True)  # where each tie begins
     groups, current = [], []

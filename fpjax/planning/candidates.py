@@ -55,8 +55,8 @@ class PathCheckConfig:
     # An arm without the closed form checked in batch too, by its numerical branches (`roller_joints`); off,
     # the planner places it by the serial search alone (docs/model.md weighs the two).
     numerical: bool = False
-    # Candidates per call at most: more are checked in calls of this many. None: CPU_CHUNK on a CPU (a call
-    # of 64 took 12 times one of 8 on the 2-core development machine), ACCELERATOR_CHUNK on a GPU.
+    # Candidates per call at most: more are checked in calls of this many. None: CPU_CHUNK on a CPU (where a
+    # large call costs more than its share: docs/model.md), ACCELERATOR_CHUNK on a GPU.
     chunk: int | None = None
 
 
@@ -253,7 +253,7 @@ class PathChecker:
         m = len(waypoints)
         arguments = self.arguments(q_prev, waypoints, normals, directions, params, compactions)
         parts = []
-        for start in range(0, len(bases), self.chunk):
+        for start in range(0, max(len(bases), 1), self.chunk):
             chunk = bases[start : start + self.chunk]
             c = len(chunk)
             padded = np.concatenate([chunk, np.repeat(chunk[:1], self.bucket(c) - c, axis=0)])

@@ -94,7 +94,8 @@ class Traced:
     `key`: everything fn depends on besides its arguments and fpjax's code (a function's name, what it
     closes over: `fingerprint`); the same key must mean the same program. Cache on or off, the same
     exported program runs: the results do not depend on the cache. Called inside another function's
-    trace, it is `jax.jit(fn)`, traced into that one."""
+    trace, it is `jax.jit(fn)`, traced into that one; a program jax.export cannot keep runs as
+    `jax.jit(fn)` too."""
 
     def __init__(self, fn, key: str):
         self.fn, self.key = fn, key
@@ -132,7 +133,14 @@ class Traced:
             trees.append(out_tree)
             return out
 
-        blob = jax.export.export(jax.jit(flat))(*leaves).serialize()
+        try:
+            blob = jax.export.export(jax.jit(flat))(*leaves).serialize()
+        except Exception:  # noqa: BLE001
+            if not trees:  # fn itself fails to trace: its own error
+                raise
+            # Traced, but not exportable (say, a custom call jax.export does not guarantee on this
+            # backend): this signature runs as plain `jax.jit`, traced in every process.
+            return jax.jit(flat), trees[0]
         if path is not None:
             head = pickle.dumps(trees[0])
             data = len(head).to_bytes(8, "little") + head + blob

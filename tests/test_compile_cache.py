@@ -110,3 +110,32 @@ def test_traced_programs_run_with_the_cache_off(tmp_path):
     off = traced({"FPJAX_COMPILATION_CACHE": "off", "XDG_CACHE_HOME": str(tmp_path)})
     on = traced({"FPJAX_COMPILATION_CACHE": str(tmp_path / "cache")})
     assert off[0] == "2" and off[-1] == "-1" and off[1:-1] == on[1:-1]  # nothing kept; the same numbers
+
+
+def test_a_program_jax_export_cannot_keep_runs_as_plain_jit(monkeypatch):
+    # On a backend whose custom calls jax.export does not guarantee, exporting fails after the trace:
+    # that signature runs as jax.jit, and an error of fn's own still reaches the caller.
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    import pytest
+
+    from fpjax.compile_cache import Traced
+
+    def refuse(fn):
+        def lowered(*args):
+            jax.jit(fn).trace(*args)  # traced as export traces it, then refused
+            raise ValueError("custom call not guaranteed stable")
+
+        return lowered
+
+    monkeypatch.setattr(jax.export, "export", refuse)
+    traced = Traced(lambda x: {"y": jnp.cos(x) + 1.0}, "test.unexportable")
+    x = np.linspace(0.0, 1.0, 5)
+    expected = jax.jit(lambda x: jnp.cos(x) + 1.0)(x)  # in this process's precision
+    np.testing.assert_allclose(expected, np.cos(x) + 1.0, rtol=1e-6)
+    np.testing.assert_array_equal(traced(x)["y"], expected)
+    np.testing.assert_array_equal(traced(x)["y"], expected)  # the kept jit, called again
+    broken = Traced(lambda x: x @ jnp.ones(3), "test.broken")  # [5] @ [3]: fn's own error
+    with pytest.raises(TypeError):
+        broken(x)

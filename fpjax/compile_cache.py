@@ -1,6 +1,7 @@
 """JAX's persistent compilation cache for the command line: what one run compiled (a search, a planner's
-kernels) is read from disk by the next run with the same shapes, instead of compiled again; and
-Stage 2's kernels kept traced beside it (`Traced`), read back instead of traced again."""
+kernels) is read from disk by the next run with the same shapes, instead of compiled again;
+Stage 2's kernels kept traced beside it (`Traced`), read back instead of traced again; and arrays that
+take seconds to build (`kept_array`: a part's distance field)."""
 
 from __future__ import annotations
 
@@ -79,6 +80,45 @@ def traced_folder() -> Path | None:
     while that cache is off."""
     folder = jax.config.jax_compilation_cache_dir
     return Path(f"{folder}-traced") if folder else None
+
+
+FILES_KEPT = 16  # arrays kept by `kept_array`: the oldest beyond it are removed
+
+
+def arrays_folder() -> Path | None:
+    """Where `kept_array` keeps arrays: FOLDER-arrays beside JAX's compilation cache folder, or nowhere while
+    that cache is off."""
+    folder = jax.config.jax_compilation_cache_dir
+    return Path(f"{folder}-arrays") if folder else None
+
+
+def kept_array(key: str, build) -> np.ndarray:
+    """The array `build()` returns, kept on disk beside JAX's compilation cache folder (FOLDER-arrays) by
+    `key` and fpjax's code (`source_digest`), read back by a later process instead of built again (a
+    part's distance field: seconds of k-d tree queries). Byte for byte what build() gave; built every
+    time while that cache is off. The FILES_KEPT arrays last used are kept."""
+    folder = arrays_folder()
+    if folder is None:
+        return build()
+    path = folder / f"{hashlib.sha256(f'{key} {source_digest()}'.encode()).hexdigest()}.npy"
+    try:
+        out = np.load(path, allow_pickle=False)
+        os.utime(path)
+        return out
+    except (OSError, ValueError):  # missing, torn or foreign: built again and replaced
+        pass
+    out = np.asarray(build())
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        part = path.with_suffix(f".{os.getpid()}.tmp")
+        with open(part, "wb") as f:
+            np.save(f, out, allow_pickle=False)
+        os.replace(part, path)  # whole or not at all: other processes may be reading
+        for old in sorted(folder.glob("*.npy"), key=lambda p: p.stat().st_mtime)[:-FILES_KEPT]:
+            old.unlink(missing_ok=True)
+    except OSError:
+        pass
+    return out
 
 
 def _signature(leaves) -> tuple:

@@ -139,3 +139,29 @@ def test_a_program_jax_export_cannot_keep_runs_as_plain_jit(monkeypatch):
     broken = Traced(lambda x: x @ jnp.ones(3), "test.broken")  # [5] @ [3]: fn's own error
     with pytest.raises(TypeError):
         broken(x)
+
+
+def test_a_kept_array_is_read_back_bit_for_bit_and_a_torn_one_rebuilt(tmp_path, monkeypatch):
+    import numpy as np
+
+    from fpjax import compile_cache
+
+    builds = []
+
+    def build():
+        builds.append(1)
+        return np.random.default_rng(len(builds)).normal(size=(3, 4, 5))
+
+    monkeypatch.setattr(compile_cache, "arrays_folder", lambda: tmp_path)
+    first = compile_cache.kept_array("a field", build)
+    np.testing.assert_array_equal(compile_cache.kept_array("a field", build), first)  # read back, not built
+    assert len(builds) == 1 and len(list(tmp_path.glob("*.npy"))) == 1
+    (kept,) = tmp_path.glob("*.npy")
+    kept.write_bytes(kept.read_bytes()[:60])  # torn
+    again = compile_cache.kept_array("a field", build)
+    assert len(builds) == 2 and again.shape == (3, 4, 5)  # built again (the second draw)
+    np.testing.assert_array_equal(compile_cache.kept_array("a field", build), again)  # and kept in its place
+    assert compile_cache.kept_array("another", build).shape == (3, 4, 5) and len(builds) == 3
+    monkeypatch.setattr(compile_cache, "arrays_folder", lambda: None)  # the cache off: built every time
+    compile_cache.kept_array("a field", build)
+    assert len(builds) == 4

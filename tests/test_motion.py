@@ -11,8 +11,9 @@ import pytest
 
 from fpjax.kinematics.fk import link_transforms
 from fpjax.kinematics.robots import load_robot
+from fpjax.planning import motion_check
 from fpjax.planning.motion import DEFAULT_MOTION, AirMotion, Laying, Move, MoveData, assemble
-from fpjax.planning.motion_check import check_motion, plan_motions, samples, transition_times, validate_all
+from fpjax.planning.motion_check import _anchored, check_motion, plan_motions, samples, transition_times, validate_all
 from fpjax.planning.transitions import (
     Offsetter,
     TransitionPlanner,
@@ -494,6 +495,38 @@ def test_the_samples_are_dense(patch_motion, robot):
         assert np.diff(t).max() <= DEFAULT_MOTION.sample_time + 1e-12
         previous, count = got[0][-1], count + len(t)
     assert count >= motions[0].pieces[-1].t1 / DEFAULT_MOTION.sample_time
+
+
+def test_anchored_clearances_are_lower_bounds_exact_where_they_matter():
+    # Points wander (a random walk) near a fixed cloud; the clearance is the distance to the cloud less a
+    # radius, brute force at every sample being the reference.
+    rng = np.random.default_rng(3)
+    cloud = rng.uniform(-1, 1, (200, 3))
+    points = 0.3 * rng.normal(size=(1, 4, 3)) + np.cumsum(0.01 * rng.normal(size=(95, 4, 3)), axis=0)
+    exact = np.linalg.norm(points[..., None, :] - cloud, axis=-1).min(-1) - 0.15  # [K, 4]
+    held = rng.uniform(size=exact.shape) < 0.9
+    calls = []
+
+    def measure(where):
+        calls.append(len(where[0]))
+        return exact[where]
+
+    got = _anchored(measure, lambda anchor: np.linalg.norm(points - points[anchor], axis=-1), held, 0.2)
+    want = np.where(held, exact, np.inf)
+    assert np.all(got <= want + 1e-12)  # a lower bound everywhere
+    low = want < 0
+    np.testing.assert_array_equal(got[low], want[low])  # every negative value exact
+    assert np.any(want < 0) and got.min() == want.min()
+    assert sum(calls) < held.sum()  # and not every sample measured
+
+
+def test_the_anchored_motion_check_finds_the_brute_force_least_clearances(patch_motion, robot, monkeypatch):
+    _, model, plan, motions = patch_motion
+    names = ("air_clearance", "fixture_clearance", "part_clearance")
+    got = check_motion(robot, plan.base_z, motions, model, plan.motion.limits)["worst"]
+    monkeypatch.setattr(motion_check, "ANCHOR", 1)  # every sample measured exactly
+    want = check_motion(robot, plan.base_z, motions, model, plan.motion.limits)["worst"]
+    assert [got[k] for k in names] == [want[k] for k in names]
 
 
 def with_move(motions, air, index, move):

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fpjax.compile_cache import kept_array
 from fpjax.kinematics.spheres import safe_norm
 
 _FAR = 1e3  # m: padding points sit this far away (never the nearest)
@@ -97,7 +98,8 @@ class DistanceField:
         parts' 1 cm fields). min(distance, cap) is still 1-Lipschitz, so the interpolant keeps its error
         bound against it; a caller that needs clearances of spheres of radius r only up to `cap` - r
         loses nothing. The last `FIELDS_KEPT` fields built are kept: the same points and settings again
-        give the same (immutable) field without the query."""
+        give the same (immutable) field without the query, and a later process reads it from disk
+        (`compile_cache.kept_array`) while the compilation cache is on."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if len(pts) == 0:
             raise ValueError("a distance field needs at least one point")
@@ -148,9 +150,14 @@ def _build_field(pts, spacing: float, margin: float, cap: float | None) -> Dista
 
     corner = pts.min(axis=0) - margin
     dims = tuple(int(d) for d in np.ceil((pts.max(axis=0) + margin - corner) / spacing).astype(int) + 1)
-    axes = [corner[i] + spacing * np.arange(dims[i]) for i in range(3)]
-    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     bound = np.inf if cap is None else float(cap)
-    values = cKDTree(pts).query(nodes, distance_upper_bound=bound, workers=-1)[0]  # inf beyond the bound
-    values = np.minimum(values, bound).reshape(dims)
+
+    def query():
+        axes = [corner[i] + spacing * np.arange(dims[i]) for i in range(3)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        values = cKDTree(pts).query(nodes, distance_upper_bound=bound, workers=-1)[0]  # inf beyond the bound
+        return np.minimum(values, bound).reshape(dims)
+
+    key = f"distance field {hashlib.sha256(pts.tobytes()).hexdigest()} {len(pts)} {spacing!r} {margin!r} {cap!r}"
+    values = kept_array(key, query)
     return DistanceField(jnp.asarray(corner), jnp.asarray(spacing), jnp.asarray(values))

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
-from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator, PPoly
 
 KINDS = ("hold", "laying", "retract", "lift", "drive", "lower", "approach")
 MOVES = KINDS[2:]
@@ -131,15 +131,15 @@ def laying_slopes(times: np.ndarray, q: np.ndarray, lower=None, upper=None) -> n
     slopes = np.zeros_like(q)
     if len(times) < 3:
         return slopes
-    for j in range(q.shape[1]):
-        spline = CubicSpline(times, q[:, j], bc_type="clamped")
-        slopes[:, j] = spline(times, 1)
-        if lower is None:
-            continue
-        turns = spline.derivative().roots(extrapolate=False)  # where the spline peaks between knots
-        values = np.concatenate([q[:, j], spline(turns)])
-        if values.min() < lower[j] or values.max() > upper[j]:
-            slopes[:, j] = PchipInterpolator(times, q[:, j]).derivative()(times)
+    spline = CubicSpline(times, q, bc_type="clamped")  # every joint's in one solve
+    slopes[:] = spline(times, 1)
+    if lower is not None:
+        turn = spline.derivative()
+        for j in range(q.shape[1]):
+            turns = PPoly.construct_fast(turn.c[:, :, j], turn.x).roots(extrapolate=False)  # its peaks
+            values = np.concatenate([q[:, j], PPoly.construct_fast(spline.c[:, :, j], spline.x)(turns)])
+            if values.min() < lower[j] or values.max() > upper[j]:
+                slopes[:, j] = PchipInterpolator(times, q[:, j]).derivative()(times)
     slopes[0] = slopes[-1] = 0.0
     return slopes
 

@@ -65,9 +65,10 @@ RATIO_TOLERANCE = 1e-6  # a ratio to its limit counts as over it beyond 1 + this
 
 def samples(motions: list[AirMotion], limits: MotionLimits, robot, base_z):
     """The samples, CHUNK intervals at a time: from 0 to the last piece's end every `sample_time` s, each
-    interval in which a sphere travels more than `sample_travel` m divided by the ratio (travel is near
-    linear over 10 ms), at most MAX_DIVISION times (more is a jump: `continuity` reports it). Yields (times
-    [K], the samples' `motion_states`)."""
+    interval in which a sphere travels more than `sample_travel` m divided evenly by the ratio (travel is
+    near linear over 10 ms), at most MAX_DIVISION times (more is a jump: `continuity` reports it); the
+    coarse samples' states are kept and only the added ones measured. Yields (times [K], the samples'
+    `motion_states`)."""
     end = max((m.pieces[-1].t1 for m in motions if m.pieces), default=0.0)
     coarse = np.linspace(0.0, end, max(int(np.ceil(end / limits.sample_time)) + 1, 2))
     for start in range(0, len(coarse) - 1, CHUNK):
@@ -76,10 +77,20 @@ def samples(motions: list[AirMotion], limits: MotionLimits, robot, base_z):
         travel = np.linalg.norm(np.diff(got[0], axis=0), axis=-1).max(axis=(1, 2))  # [K - 1]
         parts = np.clip(np.ceil(travel / limits.sample_travel), 1, MAX_DIVISION).astype(int)
         if parts.max() > 1:
-            steps = np.repeat(np.diff(t) / parts, parts)
-            t = np.concatenate([[t[0]], t[0] + np.cumsum(steps)])
-            t[-1] = coarse[min(start + CHUNK, len(coarse) - 1)]
-            got = motion_states(robot, base_z, motions, t)
+            at = np.concatenate([[0], np.cumsum(parts)])  # the coarse samples' places among the refined
+            interval = np.repeat(np.arange(len(parts)), parts)
+            fraction = (np.arange(at[-1]) - at[interval]) / parts[interval]
+            added = fraction > 0
+            refined = np.empty(at[-1] + 1)
+            refined[at] = t
+            refined[np.nonzero(added)[0]] = t[interval[added]] + fraction[added] * np.diff(t)[interval[added]]
+            more = motion_states(robot, base_z, motions, refined[np.nonzero(added)[0]])
+            states = []
+            for old, new in zip(got, more):
+                both = np.empty((len(refined),) + old.shape[1:], old.dtype)
+                both[at], both[np.nonzero(added)[0]] = old, new
+                states.append(both)
+            t, got = refined, tuple(states)
         last = start + CHUNK >= len(coarse) - 1
         keep = slice(None) if last else slice(0, -1)
         yield t[keep], tuple(g[keep] for g in got)
@@ -190,26 +201,12 @@ def check_motion(
             dist, _ = cKDTree(model.obstacles).query(centers.reshape(-1, 3))
             take("obstacle_clearance", (dist.reshape(K, n, -1) - radii).min(-1), 0.0, "min", t)
         take("floor_clearance", np.min(centers[..., not_base, 2] - radii[not_base], -1), 0.0, "min", t)
-        # The base stands still most of the time: each distinct pose measured once.
-        poses, inverse = np.unique(c[..., :3].reshape(-1, 3), axis=0, return_inverse=True)
-        new = [p for p in map(tuple, poses) if p not in fixture]
-        if new:
-            got = polygon_clearances(_box_polygons(np.array(new), robot.base_size), model.hull)
-            fixture.update(zip(new, got))
-        take(
-            "fixture_clearance",
-            np.array([fixture[tuple(p)] for p in poses])[inverse.reshape(-1)].reshape(K, n),
-            0.0,
-            "min",
-            t,
+        fixture_clearance = _fixture_clearances(
+            model, c[..., :3], robot.base_size, fixture, worst.get("fixture_clearance")
         )
+        take("fixture_clearance", fixture_clearance, 0.0, "min", t)
         if n > 1:
-            air = np.full((K, n, n), np.inf)
-            for i in range(n):
-                for j in range(i + 1, n):
-                    gap = np.linalg.norm(centers[:, i, :, None] - centers[:, j, None], axis=-1) - radii[:, None] - radii
-                    air[:, i, j] = air[:, j, i] = gap.min(axis=(1, 2))
-            take("air_clearance", air, 0.0, "min", t)
+            take("air_clearance", _air_clearances(centers, radii, worst.get("air_clearance")), 0.0, "min", t)
         count += K
         end = float(t[-1])
 
@@ -269,28 +266,83 @@ def _label(k, labels):
     return None if k is None else (labels[k] if labels else k)
 
 
-def _part_clearances(model: PartModel, centers, radii, held, least) -> np.ndarray:
-    """[K, n]: each sample's least clearance from the part over the spheres `held` [K, n, S] (inf: none).
-    Exact every ANCHOR-th sample; in between, first the anchor's clearance less how far the sphere has moved
-    since (a lower bound), then exact where that bound falls below 0 or below `least`, the least found so far:
-    every negative value, and the least, are exact."""
-    K, n, S = held.shape
-    out = np.full((K, n, S), np.inf)
+def _anchored(exact, travel, held, least) -> np.ndarray:
+    """[K, ...]: a clearance at every sample where `held` [K, ...] (inf elsewhere), exact at every ANCHOR-th
+    sample and, in between, the anchor's value less how far the things measured have moved since it (a
+    lower bound, since a distance moves by at most that), measured exactly where that bound falls below 0
+    or below `least` (the least found so far) or the anchors' least, and where the anchor is not held:
+    every negative value, and the least, are exact. exact(where) gives the values at the index arrays `where`; travel(anchor) [K, ...] how far
+    each sample's things have moved since the sample `anchor` [K]."""
+    K = held.shape[0]
+    out = np.full(held.shape, np.inf)
     anchor = (np.arange(K) // ANCHOR) * ANCHOR
-    first = held & (np.arange(K) == anchor)[:, None, None]
+    first = held & (np.arange(K) == anchor).reshape((K,) + (1,) * (held.ndim - 1))
     where = np.nonzero(first)
     if len(where[0]):
-        out[where] = model.surface.clearances(centers[where], radii[where[2]])
-    moved = np.linalg.norm(centers - centers[anchor], axis=-1)
-    bound = np.where(held[anchor], out[anchor], np.inf) - moved
+        out[where] = exact(where)
+    # A sample held where its anchor is not (the roller leaving the part) has no bound: it is measured.
+    bound = np.where(held[anchor], out[anchor], -np.inf) - travel(anchor)
     threshold = float(out[where].min()) if len(where[0]) else np.inf
     threshold = max(0.0, threshold if least is None else min(threshold, least))
     need = held & ~first & (bound <= threshold + 1e-12)
     lower = np.where(held & ~first, bound, out)
     where = np.nonzero(need)
     if len(where[0]):
-        lower[where] = model.surface.clearances(centers[where], radii[where[2]])
-    return lower.min(-1)
+        lower[where] = exact(where)
+    return lower
+
+
+def _part_clearances(model: PartModel, centers, radii, held, least) -> np.ndarray:
+    """[K, n]: each sample's least clearance from the part over the spheres `held` [K, n, S] (inf: none),
+    `_anchored` on each sphere's travel: every negative value, and the least, are exact."""
+    got = _anchored(
+        lambda where: model.surface.clearances(centers[where], radii[where[2]]),
+        lambda anchor: np.linalg.norm(centers - centers[anchor], axis=-1),
+        held,
+        least,
+    )
+    return got.min(-1)
+
+
+def _air_clearances(centers, radii, least) -> np.ndarray:
+    """[K, n, n]: each sample's least clearance between the spheres of every two AIRs (inf on the diagonal)
+    from centres [K, n, S, 3], `_anchored` on the two AIRs' farthest travelled spheres."""
+    K, n = centers.shape[:2]
+    i, j = np.triu_indices(n, 1)
+
+    def exact(where):
+        k, p = where
+        gap = np.linalg.norm(centers[k, i[p], :, None] - centers[k, j[p], None], axis=-1)
+        return (gap - radii[:, None] - radii).min(axis=(1, 2))
+
+    def travel(anchor):
+        moved = np.linalg.norm(centers - centers[anchor], axis=-1).max(-1)  # [K, n]
+        return moved[:, i] + moved[:, j]
+
+    got = _anchored(exact, travel, np.ones((K, len(i)), bool), least)
+    air = np.full((K, n, n), np.inf)
+    air[:, i, j] = air[:, j, i] = got
+    return air
+
+
+def _fixture_clearances(model: PartModel, poses, base_size, known: dict, least) -> np.ndarray:
+    """[K, n]: each base's box clearance from the fixture (the part's footprint hull) at base poses [K, n, 3],
+    `_anchored` on how far any point of the box has moved (the centre's travel plus the half-diagonal times
+    the turn); exact values are kept in `known` by pose, as the base stands still most of the time."""
+    reach = 0.5 * float(np.hypot(base_size[0], base_size[1]))
+
+    def exact(where):
+        wanted = poses[where]
+        new = np.unique(np.array([p for p in map(tuple, wanted) if p not in known]).reshape(-1, 3), axis=0)
+        if len(new):
+            known.update(zip(map(tuple, new), polygon_clearances(_box_polygons(new, base_size), model.hull)))
+        return np.array([known[p] for p in map(tuple, wanted)])
+
+    def travel(anchor):
+        d = poses - poses[anchor]
+        return np.hypot(d[..., 0], d[..., 1]) + reach * np.abs(np.arctan2(np.sin(d[..., 2]), np.cos(d[..., 2])))
+
+    return _anchored(exact, travel, np.ones(poses.shape[:2], bool), least)
 
 
 def _doing(motion: AirMotion, t: float, labels) -> str:

@@ -159,7 +159,7 @@ def wrist_side(chain: Chain, q: np.ndarray, bases: np.ndarray, base_z) -> np.nda
 def sphere_centers(robot: Robot, transforms: np.ndarray) -> np.ndarray:
     """[..., S, 3]: the sphere model's world centres from every link's transform [..., L, 4, 4]."""
     t_s = transforms[..., robot.spheres.link, :, :]
-    return np.einsum("...sij,sj->...si", t_s[..., :3, :3], robot.spheres.centers) + t_s[..., :3, 3]
+    return (t_s[..., :3, :3] @ robot.spheres.centers[:, :, None])[..., 0] + t_s[..., :3, 3]
 
 
 def least_self_clearance(robot: Robot, centers: np.ndarray) -> np.ndarray | None:

@@ -36,7 +36,17 @@ import numpy as np
 from fpjax.kinematics.arm_ik import closed_form_solutions
 from fpjax.kinematics.ik import bend_slack, numerical_branches
 from fpjax.kinematics.reach import arc_frames
-from fpjax.planning.problem import ANGLE_MARGIN, N_BASE, N_JOINTS, StepParams, StepProblem, jit_with_fields, padded_rows
+from fpjax.kinematics.spheres import safe_norm, world_centers
+from fpjax.planning.problem import (
+    ANGLE_MARGIN,
+    CLEARANCE_MARGIN,
+    N_BASE,
+    N_JOINTS,
+    StepParams,
+    StepProblem,
+    jit_with_fields,
+    padded_rows,
+)
 from fpjax.planning.solver import violation_of
 from fpjax.planning.steps import FEASIBLE
 
@@ -124,9 +134,23 @@ def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, fram
         x = jnp.concatenate([base, qm, jnp.zeros(1)])
         T = problem.transforms(x, base_z)
         pm = _params(p, m, wp, nm, dr, q_prev)
-        rows = jnp.concatenate([r for r in problem.pose_rows(T, pm) if r is not None])
+        roller, own, _, part, floor, obstacle = problem.pose_rows(T, pm)
+        rows = [roller, own, part, floor] + ([obstacle] if obstacle is not None else [])
+        # The other AIRs' rows by their least clearance, one of their spheres at a time: the same largest
+        # row (CLEARANCE_MARGIN less it), without every pose's sphere pairs materialised at once (two
+        # 38 MB buffers a call of 8 candidates on a 17-waypoint tool-path, freshly paged in every call).
+        if pm.others.shape[0]:
+            centers, radii = world_centers(robot.spheres, T), jnp.asarray(robot.spheres.radii)
+
+            def nearer(least, other):  # a scan: one program whatever the number of other AIRs' spheres
+                o, r = other
+                return jnp.minimum(least, jnp.min(safe_norm(centers - o) - radii - r)), None
+
+            least, _ = jax.lax.scan(nearer, jnp.asarray(jnp.inf, centers.dtype), (pm.others, pm.others_radii))
+            rows.append(jnp.atleast_1d(CLEARANCE_MARGIN - least))
+        worst = jnp.stack([jnp.max(r, initial=0.0) for r in rows])
         h = problem.equality_at(T, pm)
-        return violation_of(rows, h) <= FEASIBLE  # the solver's own acceptance, far inside the validator's
+        return violation_of(worst, h) <= FEASIBLE  # the solver's own acceptance, far inside the validator's
 
     by_waypoint = jax.vmap(lambda qm, m: jax.vmap(lambda qq: pose_ok(qq, m))(qm))
     fixture = problem.fixture_row(jnp.concatenate([base, jnp.zeros(N_JOINTS + 1)]))[0] <= FEASIBLE

@@ -332,11 +332,12 @@ def _fixture_clearances(model: PartModel, poses, base_size, known: dict, least) 
     reach = 0.5 * float(np.hypot(base_size[0], base_size[1]))
 
     def exact(where):
-        wanted = poses[where]
-        new = np.unique(np.array([p for p in map(tuple, wanted) if p not in known]).reshape(-1, 3), axis=0)
+        distinct, inverse = np.unique(poses[where], axis=0, return_inverse=True)
+        keys = list(map(tuple, distinct))
+        new = np.array([p for p in keys if p not in known]).reshape(-1, 3)
         if len(new):
             known.update(zip(map(tuple, new), polygon_clearances(_box_polygons(new, base_size), model.hull)))
-        return np.array([known[p] for p in map(tuple, wanted)])
+        return np.array([known[p] for p in keys])[inverse.reshape(-1)]
 
     def travel(anchor):
         d = poses - poses[anchor]

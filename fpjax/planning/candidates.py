@@ -137,8 +137,7 @@ def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, fram
         roller, own, _, part, floor, obstacle = problem.pose_rows(T, pm)
         rows = [roller, own, part, floor] + ([obstacle] if obstacle is not None else [])
         # The other AIRs' rows by their least clearance, one of their spheres at a time: the same largest
-        # row (CLEARANCE_MARGIN less it), without every pose's sphere pairs materialised at once (two
-        # 38 MB buffers a call of 8 candidates on a 17-waypoint tool-path, freshly paged in every call).
+        # row (CLEARANCE_MARGIN less it), without every pose's sphere pairs in memory at once (docs/model.md).
         if pm.others.shape[0]:
             centers, radii = world_centers(robot.spheres, T), jnp.asarray(robot.spheres.radii)
 

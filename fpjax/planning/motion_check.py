@@ -271,8 +271,8 @@ def _anchored(exact, travel, held, least) -> np.ndarray:
     sample and, in between, the anchor's value less how far the things measured have moved since it (a
     lower bound, since a distance moves by at most that), measured exactly where that bound falls below 0
     or below `least` (the least found so far) or the anchors' least, and where the anchor is not held:
-    every negative value, and the least, are exact. exact(where) gives the values at the index arrays `where`; travel(anchor) [K, ...] how far
-    each sample's things have moved since the sample `anchor` [K]."""
+    every negative value, and the least, are exact. `exact(where)`: the values at the index arrays
+    `where`; `travel(anchor)` [K, ...]: how far each sample's things have moved since its anchor [K]."""
     K = held.shape[0]
     out = np.full(held.shape, np.inf)
     anchor = (np.arange(K) // ANCHOR) * ANCHOR

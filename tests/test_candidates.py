@@ -314,3 +314,37 @@ def test_a_tool_paths_plan_is_layable_only_in_small_steps_on_one_side_of_the_wri
     jump = xs.copy()
     jump[2, 3] += 0.61  # joint 1 turns more than the cap between two waypoints
     assert not layable(jump, chain, 0.3, 0.6) and layable(jump, chain, 0.3, 0.62)
+
+
+def test_the_pose_violation_is_the_largest_row_the_other_airs_by_their_least_clearance(ring):
+    # The batched check takes the other AIRs' rows by their least clearance, one sphere at a time; the
+    # reference: violation_of every row of the step problem, concatenated. The poses: the ring's chains on
+    # the tool-path's first waypoint (feasible alone), the other AIR's spheres these poses' own shifted by
+    # 0.05 to 0.3 m (into the arm: its rows the largest) or by 2 m (clear of it).
+    import jax
+
+    from fpjax.kinematics.spheres import world_centers
+    from fpjax.planning.candidates import pose_violation
+    from fpjax.planning.solver import violation_of
+
+    _, planner, _, params, got = ring
+    problem = planner.problem
+    x = np.asarray(got.x[complete_chains(got), 0])  # [C, 10]
+    rng = np.random.default_rng(5)
+    direction = rng.normal(size=(len(x), 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    shift = np.where(np.arange(len(x)) % 2 == 0, rng.uniform(0.05, 0.3, len(x)), 2.0)[:, None] * direction
+
+    def both(xi, si):
+        T = problem.transforms(xi, params.base_z)
+        p = params._replace(others=world_centers(planner.robot.spheres, T) + si)
+        rows = problem.pose_rows(T, p)
+        reference = violation_of(jnp.concatenate([r for r in rows if r is not None]), problem.equality_at(T, p))
+        return pose_violation(problem, T, p), reference, jnp.max(rows[2])
+
+    got_v, want, air = (np.asarray(a) for a in jax.jit(jax.vmap(both))(jnp.asarray(x), jnp.asarray(shift)))
+    # Equal but for the last bit: XLA may fuse the sums of squares differently in the two programs.
+    np.testing.assert_allclose(got_v, want, rtol=1e-14, atol=1e-15)
+    into = np.arange(len(x)) % 2 == 0
+    assert np.all(air[into] == want[into]) and np.all(want[into] > 0.01)  # the other AIR's rows decide
+    assert np.all(want[~into] <= 1e-6)  # clear of it, feasible as the chain is

@@ -112,6 +112,27 @@ def roller_joints(arm, frames, pitches, branches: int) -> jax.Array:
     return numerical_branches(arm, frames.swapaxes(0, 1), pitches, 2 * branches).swapaxes(0, 1)
 
 
+def pose_violation(problem: StepProblem, T, p: StepParams):
+    """[]: `violation_of` the pose's rows (`StepProblem.pose_rows`) and its position and orientation rows, at
+    the link transforms T [L, 4, 4]: the largest, taken part by part, the other AIRs' by their least
+    clearance one of their spheres at a time (a scan), so that a batch of poses never holds every pose's
+    sphere pairs in memory at once (docs/model.md)."""
+    spheres = problem.robot.spheres
+    roller, own, _, part, floor, obstacle = problem.pose_rows(T, p)
+    rows = [roller, own, part, floor] + ([obstacle] if obstacle is not None else [])
+    if p.others.shape[0]:
+        centers, radii = world_centers(spheres, T), jnp.asarray(spheres.radii)
+
+        def nearer(least, other):
+            o, r = other
+            return jnp.minimum(least, jnp.min(safe_norm(centers - o) - radii - r)), None
+
+        least, _ = jax.lax.scan(nearer, jnp.asarray(jnp.inf, centers.dtype), (p.others, p.others_radii))
+        rows.append(jnp.atleast_1d(CLEARANCE_MARGIN - least))  # the air rows' largest, exactly
+    worst = jnp.stack([jnp.max(r, initial=0.0) for r in rows])
+    return violation_of(worst, problem.equality_at(T, p))
+
+
 def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, frames, wp, nm, dr, count, p):
     """One candidate base [3]: (lead, cost, transition, x [M, 10], violation [M])."""
     robot, lim = problem.robot, problem.limits
@@ -134,22 +155,7 @@ def _check_one(problem: StepProblem, config: PathCheckConfig, base, q_prev, fram
         x = jnp.concatenate([base, qm, jnp.zeros(1)])
         T = problem.transforms(x, base_z)
         pm = _params(p, m, wp, nm, dr, q_prev)
-        roller, own, _, part, floor, obstacle = problem.pose_rows(T, pm)
-        rows = [roller, own, part, floor] + ([obstacle] if obstacle is not None else [])
-        # The other AIRs' rows by their least clearance, one of their spheres at a time: the same largest
-        # row (CLEARANCE_MARGIN less it), without every pose's sphere pairs in memory at once (docs/model.md).
-        if pm.others.shape[0]:
-            centers, radii = world_centers(robot.spheres, T), jnp.asarray(robot.spheres.radii)
-
-            def nearer(least, other):  # a scan: one program whatever the number of other AIRs' spheres
-                o, r = other
-                return jnp.minimum(least, jnp.min(safe_norm(centers - o) - radii - r)), None
-
-            least, _ = jax.lax.scan(nearer, jnp.asarray(jnp.inf, centers.dtype), (pm.others, pm.others_radii))
-            rows.append(jnp.atleast_1d(CLEARANCE_MARGIN - least))
-        worst = jnp.stack([jnp.max(r, initial=0.0) for r in rows])
-        h = problem.equality_at(T, pm)
-        return violation_of(worst, h) <= FEASIBLE  # the solver's own acceptance, far inside the validator's
+        return pose_violation(problem, T, pm) <= FEASIBLE  # the solver's acceptance, far inside the validator's
 
     by_waypoint = jax.vmap(lambda qm, m: jax.vmap(lambda qq: pose_ok(qq, m))(qm))
     fixture = problem.fixture_row(jnp.concatenate([base, jnp.zeros(N_JOINTS + 1)]))[0] <= FEASIBLE

@@ -110,7 +110,7 @@ class DistanceField:
         key = (hashlib.sha256(pts.tobytes()).hexdigest(), len(pts), float(spacing), float(margin), cap)
         field = _fields.get(key)
         if field is None:
-            field = _fields[key] = _build_field(pts, float(spacing), float(margin), cap)
+            field = _fields[key] = _build_field(pts, float(spacing), float(margin), cap, key)
             while len(_fields) > FIELDS_KEPT:
                 _fields.popitem(last=False)
         else:
@@ -145,7 +145,8 @@ FIELDS_KEPT = 4  # distance fields a process keeps: a part's planners (a study's
 _fields: OrderedDict = OrderedDict()  # (points' digest, spacing, margin, cap) -> DistanceField
 
 
-def _build_field(pts, spacing: float, margin: float, cap: float | None) -> DistanceField:
+def _build_field(pts, spacing: float, margin: float, cap: float | None, key: tuple) -> DistanceField:
+    """The field of `build`, its values kept on disk by `key` (the points' digest and the settings)."""
     from scipy.spatial import cKDTree
 
     corner = pts.min(axis=0) - margin
@@ -158,6 +159,5 @@ def _build_field(pts, spacing: float, margin: float, cap: float | None) -> Dista
         values = cKDTree(pts).query(nodes, distance_upper_bound=bound, workers=-1)[0]  # inf beyond the bound
         return np.minimum(values, bound).reshape(dims)
 
-    key = f"distance field {hashlib.sha256(pts.tobytes()).hexdigest()} {len(pts)} {spacing!r} {margin!r} {cap!r}"
-    values = kept_array(key, query)
+    values = kept_array(f"distance field {key!r}", query)
     return DistanceField(jnp.asarray(corner), jnp.asarray(spacing), jnp.asarray(values))

@@ -36,7 +36,7 @@ import numpy as np
 from fpjax.kinematics.arm_ik import closed_form_solutions
 from fpjax.kinematics.ik import bend_slack, numerical_branches
 from fpjax.kinematics.reach import arc_frames
-from fpjax.kinematics.spheres import safe_norm, world_centers
+from fpjax.kinematics.spheres import cross_clearances, world_centers
 from fpjax.planning.problem import (
     ANGLE_MARGIN,
     CLEARANCE_MARGIN,
@@ -125,7 +125,7 @@ def pose_violation(problem: StepProblem, T, p: StepParams):
 
         def nearer(least, other):
             o, r = other
-            return jnp.minimum(least, jnp.min(safe_norm(centers - o) - radii - r)), None
+            return jnp.minimum(least, jnp.min(cross_clearances(centers, radii, o[None], r[None]))), None
 
         least, _ = jax.lax.scan(nearer, jnp.asarray(jnp.inf, centers.dtype), (p.others, p.others_radii))
         rows.append(jnp.atleast_1d(CLEARANCE_MARGIN - least))  # the air rows' largest, exactly

@@ -26,6 +26,7 @@ from fpjax.planning.validate import (
     CONSTRAINTS,
     PartModel,
     _box_polygons,
+    least_pair_clearance,
     least_self_clearance,
     link_transforms,
     polygon_clearances,
@@ -80,15 +81,15 @@ def samples(motions: list[AirMotion], limits: MotionLimits, robot, base_z):
             at = np.concatenate([[0], np.cumsum(parts)])  # the coarse samples' places among the refined
             interval = np.repeat(np.arange(len(parts)), parts)
             fraction = (np.arange(at[-1]) - at[interval]) / parts[interval]
-            added = fraction > 0
+            added = np.flatnonzero(fraction > 0)  # the added samples' places
             refined = np.empty(at[-1] + 1)
             refined[at] = t
-            refined[np.nonzero(added)[0]] = t[interval[added]] + fraction[added] * np.diff(t)[interval[added]]
-            more = motion_states(robot, base_z, motions, refined[np.nonzero(added)[0]])
+            refined[added] = t[interval[added]] + fraction[added] * np.diff(t)[interval[added]]
+            more = motion_states(robot, base_z, motions, refined[added])
             states = []
             for old, new in zip(got, more):
                 both = np.empty((len(refined),) + old.shape[1:], old.dtype)
-                both[at], both[np.nonzero(added)[0]] = old, new
+                both[at], both[added] = old, new
                 states.append(both)
             t, got = refined, tuple(states)
         last = start + CHUNK >= len(coarse) - 1
@@ -312,8 +313,7 @@ def _air_clearances(centers, radii, least) -> np.ndarray:
 
     def exact(where):
         k, p = where
-        gap = np.linalg.norm(centers[k, i[p], :, None] - centers[k, j[p], None], axis=-1)
-        return (gap - radii[:, None] - radii).min(axis=(1, 2))
+        return least_pair_clearance(centers[k, i[p]], centers[k, j[p]], radii)
 
     def travel(anchor):
         moved = np.linalg.norm(centers - centers[anchor], axis=-1).max(-1)  # [K, n]

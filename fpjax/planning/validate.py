@@ -172,6 +172,13 @@ def least_self_clearance(robot: Robot, centers: np.ndarray) -> np.ndarray | None
     return np.min(gap - radii[pairs[:, 0]] - radii[pairs[:, 1]], axis=-1)
 
 
+def least_pair_clearance(a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """[...]: the least clearance between two robots of one sphere model (numpy): over every sphere of one
+    at centres a [..., S, 3] against every sphere of the other at b [..., S, 3], radii [S]."""
+    gap = np.linalg.norm(a[..., :, None, :] - b[..., None, :, :], axis=-1) - radii[:, None] - radii
+    return gap.min(axis=(-2, -1))
+
+
 def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """[...]: distance from 2-D points p to segments a-b (broadcast [..., 2])."""
     ab = b - a
@@ -259,8 +266,7 @@ def validate(
     air = np.full((T, n, n), np.inf)
     for i in range(n):
         for j in range(i + 1, n):
-            gap = np.linalg.norm(centers[:, i, :, None] - centers[:, j, None], axis=-1) - radii[:, None] - radii
-            air[:, i, j] = air[:, j, i] = gap.min(axis=(1, 2))
+            air[:, i, j] = air[:, j, i] = least_pair_clearance(centers[:, i], centers[:, j], radii)
     fixed = np.zeros((T, n))  # a fixed base's distance from where it stands
     for i, pose in enumerate(fixed_bases):
         if pose is not None:
